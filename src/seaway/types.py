@@ -74,6 +74,9 @@ class Health:
     isolated_as: str | None = None          # "left", "right" or "bow"
     estimate: tuple[float, float, float] | None = None
     flags: Mapping[str, float] = field(default_factory=dict)
+    # Active isolation (chapter 4, Algorithm 2): azimuth angles the planner is asked to
+    # steer to through its cost (4.22), e.g. {"alpha_r": alpha_r0}; empty = no request
+    reconfigure: Mapping[str, float] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
