@@ -34,7 +34,7 @@ obstacles:
     speed: 1.0
     behaviour: {type: constant_velocity}
   - name: OV6            # from port, non-compliant; crosses x = 100 m at t = 117 s
-    start: {x: 100.0, y: -140.4, psi_deg: 90.0}
+    start: {x: 100.0, y: -123.6, psi_deg: 90.0}
     speed: 1.2
     behaviour: {type: non_compliant}
   - name: OV4            # head-on (Rule 14), keeps its course; meets at x = 130 m, t = 130 s

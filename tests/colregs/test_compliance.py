@@ -408,13 +408,10 @@ def real_head_on():
 
 
 def test_real_head_on_run(real_head_on):
+    """The shipped head-on scenario passes every head-on check (the heading floor of
+    Rules 8.b / 14 keeps the bow from swinging to port before the ships are abeam)."""
     v = real_head_on
     assert v.situation == "head_on"
-    for key in ("clearance", "head_on_starboard", "head_on_port_to_port", "rule_8b_apparent"):
+    for key in ("clearance", "head_on_starboard", "head_on_no_port", "head_on_port_to_port",
+                "rule_8b_apparent"):
         assert v.checks[key].passed is True, (key, v.checks[key].detail)
-
-
-@pytest.mark.xfail(strict=False, reason="the MPCC planner swings its heading back 4-5 deg to "
-                   "port of its original course before the ships are abeam (docs/colregs.md)")
-def test_real_head_on_no_port_swing(real_head_on):
-    assert real_head_on.checks["head_on_no_port"].passed is True

@@ -11,6 +11,7 @@ from seaway.colregs.constraints import (
     ConstraintSettings,
     closest_on_rectangle,
     generate,
+    heading_floor,
     inflated_corners,
     max_rotation,
     shifted_prediction,
@@ -111,3 +112,71 @@ def test_shifted_prediction_extrapolates_last_stage():
     prev = np.column_stack([np.arange(5.0), np.zeros(5)])
     out = shifted_prediction(prev, np.zeros(2), 4, 0.25, 0.0, 1.0)
     np.testing.assert_allclose(out[:, 0], [1, 2, 3, 4, 5])
+
+
+def test_stage_inside_the_rectangle_keeps_the_side_of_the_previous_stage():
+    """Straight-ahead prediction through a head-on ship: where p_hat is inside the
+    inflated rectangle the normal of the last outside stage is reused, so the plan is
+    pushed out to the side already chosen, and the offset is still the support."""
+    sh = ship(6.0, 0.0, math.pi, speed=0.0)
+    p_hat = np.column_stack([np.linspace(0.0, 8.0, 9), np.full(9, 0.3)])  # through it
+    corners = inflated_corners(sh, np.tile(sh.position, (9, 1)), CFG)
+    from seaway.colregs.constraints import ship_halfspaces
+    n, b, _ = ship_halfspaces(p_hat, corners, np.tile(sh.position, (9, 1)), RHO, 0.97)
+    inside = [k for k in range(9) if 4.125 <= p_hat[k, 0] <= 7.25]      # x 4.125 .. 7.25
+    assert inside == [5, 6, 7]
+    for k in inside:
+        np.testing.assert_allclose(n[k], n[4])
+    # never cuts the rounded rectangle: every corner circle is on the far side
+    proj = np.einsum("kmc,kc->km", corners, n)
+    assert np.all(proj.min(axis=1) - RHO >= b - 1e-12)
+
+
+def _floor(sh, psi_hat=0.0, since=0.0, psi_now=0.0, role=Role.GIVE_WAY, cfg=CFG):
+    N, dk = 40, 0.25
+    p_hat = np.column_stack([np.arange(N + 1) * dk, np.zeros(N + 1)])   # 1 m/s north
+    return heading_floor(p_hat, np.full(N + 1, psi_hat), sh, dk, 0.0, since, psi_now, cfg,
+                         role)
+
+
+def test_give_way_heading_floor_ramps_to_the_apparent_alteration_while_ahead():
+    f = _floor(ship(30.0, 0.0, math.pi, speed=0.0))          # far ahead, not moving
+    k = np.arange(41)
+    want = np.minimum(math.radians(12.0) * np.minimum(1.0, k * 0.25 / 5.0),
+                      math.radians(6.0) * k * 0.25)
+    np.testing.assert_allclose(f, want)
+    # already 5 s into the role: the full 12 deg from stage 1 on, but at most 6 deg/s more
+    # than the present heading (2 deg here)
+    f = _floor(ship(30.0, 0.0, math.pi, speed=0.0), since=5.0, psi_now=math.radians(2.0))
+    assert f[1] == pytest.approx(math.radians(2.0 + 6.0 * 0.25))
+    assert f[40] == pytest.approx(math.radians(12.0))
+
+
+def test_give_way_floor_ends_where_the_ship_is_abeam():
+    # a ship 5 m ahead, still: the ASV's stages beyond x = 5 m have it abaft the beam
+    f = _floor(ship(5.0, -1.5, 0.0, speed=0.0))
+    x = np.arange(41) * 0.25
+    assert np.all(np.isfinite(f[x < 5.0])) and np.all(np.isneginf(f[x > 5.0]))
+
+
+def test_emergency_floor_holds_the_entry_heading_for_a_ship_on_the_port_side():
+    port = _floor(ship(10.0, -8.0, math.pi / 2, speed=0.0), role=Role.EMERGENCY)
+    np.testing.assert_allclose(port[1:], -math.radians(0.5))    # entry heading 0 - 0.5 deg
+    stbd = _floor(ship(10.0, 8.0, -math.pi / 2, speed=0.0), role=Role.EMERGENCY)
+    assert np.all(np.isneginf(stbd))
+
+
+def test_rule_8b_column_added_next_to_the_predicted_one_when_asked():
+    import dataclasses
+
+    cfg = dataclasses.replace(CFG, apparent_adds=True)
+    p_hat = np.column_stack([np.arange(41) * 0.25, np.zeros(41)])
+    ships = (ship(15.0, 0.5, math.pi, name="A"), ship(15.0, 30.0, math.pi, name="B"))
+    roles = {"A": Role.GIVE_WAY, "B": Role.GIVE_WAY}
+    hs = generate(p_hat, ships, roles, RHO, 0.25, cfg, apparent={"A": True})
+    assert hs.L.shape[1] == 3 and list(hs.ship) == [0, 1, 0]
+    # the extra column is stage 1's constraint at every stage 1..N
+    np.testing.assert_allclose(hs.L[1:, 2], np.tile(hs.L[1, 2], (40, 1)))
+    replaced = generate(p_hat, ships, roles, RHO, 0.25, CFG, apparent={"A": True})
+    assert replaced.L.shape[1] == 2
+    np.testing.assert_allclose(replaced.L[:, 0], hs.L[:, 2])

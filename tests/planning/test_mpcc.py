@@ -92,10 +92,17 @@ def test_roles_and_constraints_enter_the_plan(model):
     ship = ObstacleState("OV", 18.0, 0.0, math.pi, 1.0, 1.25, 0.29)
     out = pl.step(_obs(0.0, [0, 0, 0, 1.0, 0, 0], [ship]))
     assert out.roles["OV"] is Role.GIVE_WAY
-    assert out.log["n_constrained"] == 1
+    # one ship, two slots: its half-spaces and the heading floor of Rules 8.b / 14
+    assert out.log["n_ships_constrained"] == 1 and out.log["n_constrained"] == 2
     plan = out.extras["plan_xy"]
     hs = out.extras["halfspaces"]["OV"]
     assert np.all(hs[:, 0] * plan[1:, 0] + hs[:, 1] * plan[1:, 1] <= hs[:, 2] + 1e-4)
+    floor = out.extras["heading_floor"]
+    assert floor is not None and np.isfinite(floor[:30]).all()  # ahead until ~abeam
+    assert np.all(out.extras["plan_psi"][1:] >= floor - 1e-4)
+    # entry heading 0: the ramp 12 deg x (k dk) / 5 s (below the 6 deg/s cap), then 12 deg
+    assert floor[0] == pytest.approx(math.radians(12.0 * 0.25 / 5.0))
+    assert floor[19] == pytest.approx(math.radians(12.0))
     assert plan[-1, 1] > 0.3           # the plan bends to starboard (east) in a head-on
 
 

@@ -45,6 +45,19 @@ class ConstraintSettings:
     # 6 m, about five ASV lengths; of 3, 6 and 10 m tried, 3 m left the six-ship run's
     # OV2 alteration below the docs/colregs.md threshold and 10 m made QPs infeasible
     apparent_distance_m: float = 6.0
+    apparent_adds: bool = False
+    # Heading floors (docs/planner.md), on by default. Rules 8.b, 13-15 (GW): a starboard
+    # alteration of at least apparent_heading_deg from the heading at role entry, reached
+    # apparent_ramp_s after entry and held while the ship is ahead of the ASV's beam and
+    # still closing (t_cpa > 0), never asked to grow faster than floor_rate_deg_s from
+    # the present heading. Rule 17 (c) (EM): the heading may not drop more than
+    # port_tolerance_deg below the heading at EM entry while the ship is on the port
+    # side and closing.
+    heading_floors: bool = True
+    apparent_heading_deg: float = 12.0
+    apparent_ramp_s: float = 5.0
+    floor_rate_deg_s: float = 6.0
+    port_tolerance_deg: float = 0.5
 
 
 def inflated_corners(ship: ObstacleState, position: np.ndarray, cfg: ConstraintSettings
@@ -90,7 +103,7 @@ def closest_on_rectangle(p: np.ndarray, corners: np.ndarray) -> np.ndarray:
 
 
 def ship_halfspaces(p_hat: np.ndarray, corners: np.ndarray, centres: np.ndarray, rho: float,
-                    alpha: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    alpha: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(L, l, j) of (3.31)-(3.32) for K stages at once: L^T p <= l and the active corner j.
 
     p_hat (K, 2), corners (K, 4, 2), centres (K, 2). n_0 points from p_hat to the
@@ -101,6 +114,9 @@ def ship_halfspaces(p_hat: np.ndarray, corners: np.ndarray, centres: np.ndarray,
     stays the support point). Should the rotated half-space exclude p_hat (possible
     when the closest point lies on a side), the rotation is halved until p_hat is
     feasible again; with ||p_hat - rectangle|| >= rho the unrotated one always is.
+    Where p_hat lies inside the inflated rectangle (no side is defined there), the
+    normal of the nearest earlier stage is kept, so the plan is pushed out on the
+    side the encounter has already chosen.
     """
     q = closest_on_rectangle(p_hat, corners)
     rel = q - p_hat
@@ -114,7 +130,7 @@ def ship_halfspaces(p_hat: np.ndarray, corners: np.ndarray, centres: np.ndarray,
                            away / np.maximum(norm_away, 1e-12)[:, None], fwd))
     theta = np.where(dist > rho, np.arccos(np.minimum(rho / np.maximum(dist, 1e-12), 1.0)),
                      0.0)
-    phi = -alpha * theta
+    phi = -np.asarray(alpha, dtype=float) * theta
     todo = np.ones(len(dist), dtype=bool)
     n = np.empty_like(n0)
     b = np.empty(len(dist))
@@ -135,6 +151,18 @@ def ship_halfspaces(p_hat: np.ndarray, corners: np.ndarray, centres: np.ndarray,
         phi = np.where(np.abs(phi) < 1e-6, 0.0, phi)
     if todo.any():
         n[todo], b[todo], j[todo] = nn[todo], bb[todo], jj[todo]
+    inside = dist <= 1e-9
+    if inside.any() and not inside.all():
+        # p_hat inside the inflated rectangle: its own geometry names no side, so keep
+        # the side chosen at the nearest earlier stage (the nearest later one if none)
+        k_out = np.nonzero(~inside)[0]
+        pos = np.searchsorted(k_out, np.nonzero(inside)[0]) - 1
+        src = k_out[np.where(pos >= 0, pos, 0)]
+        ins = np.nonzero(inside)[0]
+        n[ins] = n[src]
+        proj = np.einsum("kmc,kc->km", corners[ins], n[ins])
+        j[ins] = np.argmin(proj, axis=1)
+        b[ins] = proj[np.arange(len(ins)), j[ins]] - rho
     return n, b, j
 
 
@@ -148,12 +176,22 @@ def ship_halfspace(p_hat: np.ndarray, corners: np.ndarray, centre: np.ndarray, r
 
 @dataclass(frozen=True)
 class Halfspaces:
-    """Stage-wise constraints L[k, i] . p_k <= l[k, i]; rows of SO ships are inactive."""
+    """Stage-wise constraints L[k, c] . p_k <= l[k, c]; rows of SO ships are inactive.
 
-    L: np.ndarray           # (N + 1, n_ships, 2)
-    l: np.ndarray           # (N + 1, n_ships)
-    active: np.ndarray      # (N + 1, n_ships) bool
-    corner: np.ndarray      # (N + 1, n_ships) int, -1 where inactive
+    Column c < n_ships belongs to ship c; further columns are the Rule 8.b
+    constraints of ships in their first metres of a role, ``ship[c]`` naming the
+    ship each column belongs to.
+    """
+
+    L: np.ndarray           # (N + 1, n_cols, 2)
+    l: np.ndarray           # (N + 1, n_cols)
+    active: np.ndarray      # (N + 1, n_cols) bool
+    corner: np.ndarray      # (N + 1, n_cols) int, -1 where inactive
+    ship: np.ndarray = None  # (n_cols,) int: the ship of each column
+
+    def __post_init__(self) -> None:
+        if self.ship is None:
+            object.__setattr__(self, "ship", np.arange(self.L.shape[1]))
 
 
 def predict_ship(ship: ObstacleState, n_stages: int, dk: float) -> np.ndarray:
@@ -184,26 +222,66 @@ def generate(p_hat: np.ndarray, ships: tuple[ObstacleState, ...], roles: dict[st
              apparent: dict[str, bool] | None = None) -> Halfspaces:
     """Half-spaces for every ship and stage k = 0..N (stage 0 is informational).
 
-    ``apparent[name]`` True applies Rule 8.b: the constraint of every stage is the
-    one built from the current positions (stage 1), forcing an early, clear maneuver.
+    ``apparent[name]`` True applies Rule 8.b: the constraint built from the current
+    positions (stage 1) is imposed at every stage, forcing an early, clear maneuver.
+    With ``cfg.apparent_adds`` it is added as an extra column next to the
+    prediction-based one (which alone knows where the ship will be); otherwise it
+    replaces it, as printed.
     """
     n1 = len(p_hat)
     m = len(ships)
-    L = np.zeros((n1, m, 2))
-    lb = np.ones((n1, m))
-    active = np.zeros((n1, m), dtype=bool)
-    corner = -np.ones((n1, m), dtype=int)
     apparent = apparent or {}
-    for i, sh in enumerate(ships):
+    frozen = [i for i, sh in enumerate(ships) if apparent.get(sh.name)
+              and roles.get(sh.name, Role.STAND_ON) is not Role.STAND_ON]
+    extra = frozen if cfg.apparent_adds else []
+    ncol = m + len(extra)
+    L = np.zeros((n1, ncol, 2))
+    lb = np.ones((n1, ncol))
+    active = np.zeros((n1, ncol), dtype=bool)
+    corner = -np.ones((n1, ncol), dtype=int)
+    owner = np.concatenate([np.arange(m), np.asarray(extra, dtype=int)])
+    stages = np.arange(n1)
+    for c, i in enumerate(owner):
+        sh = ships[i]
         role = roles.get(sh.name, Role.STAND_ON)
         if role is Role.STAND_ON:
             continue
         alpha = cfg.alpha_give_way if role is Role.GIVE_WAY else cfg.alpha_emergency
         centres = predict_ship(sh, n1 - 1, dk)
-        idx = np.arange(n1)
-        if apparent.get(sh.name):
-            idx = np.minimum(idx, 1)
+        freeze = c >= m or (i in frozen and not cfg.apparent_adds)
+        idx = np.minimum(stages, 1) if freeze else stages
         corners = inflated_corners(sh, centres[idx], cfg)
         n, b, j = ship_halfspaces(p_hat[idx], corners, centres[idx], rho, alpha)
-        L[:, i], lb[:, i], active[:, i], corner[:, i] = n, b, True, j
-    return Halfspaces(L=L, l=lb, active=active, corner=corner)
+        L[:, c], lb[:, c], active[:, c], corner[:, c] = n, b, True, j
+    return Halfspaces(L=L, l=lb, active=active, corner=corner, ship=owner)
+
+
+def heading_floor(p_hat: np.ndarray, psi_hat: np.ndarray, ship: ObstacleState, dk: float,
+                  psi_entry: float, since_entry_s: float, psi_now: float,
+                  cfg: ConstraintSettings, role: Role = Role.GIVE_WAY) -> np.ndarray:
+    """Course-alteration rules as a floor on the heading, per stage k = 0..N.
+
+    GW (Rules 8.b, 13-15): psi_k >= psi_entry + H min(1, (t_e + k dk) / T) at the
+    stages where the other ship's predicted centre is forward of the ASV's predicted
+    beam. EM (Rule 17 (c), no turn to port for a ship on the own port side):
+    psi_k >= psi_entry - tol at the stages where the ship is predicted on the port
+    side. Elsewhere -inf. Both are capped at psi_now + rate k dk so that the floor
+    never asks for more than a moderate turn rate. H, T, tol, rate:
+    ``apparent_heading_deg``, ``apparent_ramp_s``, ``port_tolerance_deg``,
+    ``floor_rate_deg_s``; t_e = ``since_entry_s``. Returns the floor (N+1,).
+    """
+    n1 = len(p_hat)
+    centres = predict_ship(ship, n1 - 1, dk)
+    rel = centres - p_hat
+    c, s_ = np.cos(psi_hat), np.sin(psi_hat)
+    fwd, stbd = c * rel[:, 0] + s_ * rel[:, 1], -s_ * rel[:, 0] + c * rel[:, 1]
+    k = np.arange(n1)
+    if role is Role.EMERGENCY:
+        where = stbd < 0.0
+        floor = np.full(n1, psi_entry - math.radians(cfg.port_tolerance_deg))
+    else:
+        where = fwd > 0.0
+        ramp = np.minimum(1.0, (since_entry_s + k * dk) / max(cfg.apparent_ramp_s, 1e-9))
+        floor = psi_entry + math.radians(cfg.apparent_heading_deg) * ramp
+    floor = np.minimum(floor, psi_now + math.radians(cfg.floor_rate_deg_s) * k * dk)
+    return np.where(where, floor, -np.inf)

@@ -17,8 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from seaway.colregs.constraints import ConstraintSettings, generate
-from seaway.colregs.encounter import RoleSettings, assess
+from seaway.colregs.constraints import ConstraintSettings, Halfspaces, generate, heading_floor
+from seaway.colregs.encounter import RoleSettings, assess, encounter
 from seaway.paths import Path
 from seaway.planning.backends import Backend, IpoptBackend, PlanResult, SolveStatus, WarmStart
 from seaway.planning.problem import NZ, MPCCProblem, MPCCWeights, ProblemSize
@@ -60,6 +60,11 @@ def _shift(Z: np.ndarray, U: np.ndarray, frac: float) -> tuple[np.ndarray, np.nd
     return Zs, U[ui].copy()
 
 
+def _column_name(ships: tuple, hs: Halfspaces, c: int) -> str:
+    name = ships[hs.ship[c]].name
+    return name if c < len(ships) else f"{name} (Rule 8.b)"
+
+
 class MPCCPlanner:
     """Controller protocol implementation of the chapter-3 planner."""
 
@@ -72,6 +77,7 @@ class MPCCPlanner:
         self.rho = model.params.radius_m
         self.roles: dict[str, Role] = {}
         self._role_start: dict[str, np.ndarray] = {}
+        self._entry: dict[str, tuple[float, float]] = {}   # GW/EM ships: (heading, time)
         self._plan: tuple[np.ndarray, np.ndarray] | None = None
         self._duals: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
         self._s: float | None = None
@@ -105,6 +111,36 @@ class MPCCPlanner:
             out[name] = float(np.hypot(*(p - start))) < self.cfg.constraints.apparent_distance_m
         return out
 
+    def _entries(self, t: float, y: np.ndarray, prev: dict[str, Role]
+                 ) -> dict[str, tuple[float, float]]:
+        """Heading and time at entry of every GW or EM role held now."""
+        for name, role in self.roles.items():
+            if role is Role.STAND_ON:
+                self._entry.pop(name, None)
+            elif prev.get(name, Role.STAND_ON) is not role:
+                self._entry[name] = (float(y[2]), t)
+        return self._entry
+
+    def _floor(self, t: float, y: np.ndarray, obs: Observation, Zs: np.ndarray
+               ) -> np.ndarray | None:
+        """The heading floor of Rules 8.b, 13-15 (GW) and 17 (c) (EM) over stages 1..N
+        (None if inactive)."""
+        cfg = self.cfg.constraints
+        if not cfg.heading_floors:
+            return None
+        floor = np.full(self.prob.N + 1, -np.inf)
+        for sh in obs.obstacles:
+            role = self.roles.get(sh.name, Role.STAND_ON)
+            if sh.name not in self._entry or role is Role.STAND_ON:
+                continue
+            if encounter(y, sh).t_cpa <= 0.0:          # no longer closing: released
+                continue
+            psi_e, t_e = self._entry[sh.name]
+            psi_e += 2 * math.pi * round((y[2] - psi_e) / (2 * math.pi))
+            floor = np.maximum(floor, heading_floor(Zs[:, :2], Zs[:, 2], sh, self.prob.size.dk_s,
+                                                    psi_e, t - t_e, float(y[2]), cfg, role))
+        return floor[1:] if np.isfinite(floor[1:]).any() else None
+
     def _path_reference(self, s_hat: np.ndarray) -> np.ndarray:
         sc = np.clip(s_hat, 0.0, self.path.length)
         pts = self.path.points(sc)
@@ -120,8 +156,10 @@ class MPCCPlanner:
             self.theta = np.asarray(obs.health.estimate, dtype=float)
 
         # roles (FSM memory passed through) and Rule 8.b flags
+        prev_roles = self.roles
         self.roles = assess(y, obs.obstacles, self.rho, self.roles, self.cfg.roles)
         apparent = self._apparent(y[:2])
+        self._entries(obs.t, y, prev_roles)
 
         # ASV prediction: previous plan shifted by one control period
         first = self._plan is None
@@ -133,12 +171,20 @@ class MPCCPlanner:
         # constraints for GW / EM ships, packed into at most m slots (nearest first)
         hs = generate(Zs[:, :2], obs.obstacles, self.roles, self.rho, dk, self.cfg.constraints,
                       apparent)
-        cols = [i for i in range(len(obs.obstacles)) if hs.active[1:, i].any()]
+        cols = [c for c in range(hs.L.shape[1]) if hs.active[1:, c].any()]
         if len(cols) > m:
-            dist = [float(np.hypot(*(obs.obstacles[i].position - y[:2]))) for i in cols]
-            cols = [cols[i] for i in np.argsort(dist)[:m]]
+            dist = [float(np.hypot(*(obs.obstacles[hs.ship[c]].position - y[:2]))) for c in cols]
+            cols = [cols[i] for i in np.argsort(dist, kind="stable")[:m]]
             log.warning("more constrained ships than max_ships=%d: keeping the nearest", m)
-        L, lv = hs.L[1:, cols], hs.l[1:, cols]
+        L = np.zeros((self.prob.N, len(cols), 3))
+        L[:, :, :2] = hs.L[1:, cols]
+        lv = hs.l[1:, cols]
+        floor = self._floor(obs.t, y, obs, Zs)
+        if floor is not None and len(cols) < m:     # one slot: -psi_k <= -floor_k
+            A = np.zeros((self.prob.N, 1, 3))
+            A[np.isfinite(floor), 0, 2] = -1.0
+            L = np.concatenate([L, A], axis=1)
+            lv = np.concatenate([lv, np.where(np.isfinite(floor), -floor, 1.0)[:, None]], axis=1)
         w = self.cfg.weights
         q_of = {Role.STAND_ON: w.q_u_so, Role.GIVE_WAY: w.q_u_gw, Role.EMERGENCY: w.q_u_em}
         q_u = min((q_of[r] for r in self.roles.values()), default=w.q_u_so)
@@ -162,14 +208,17 @@ class MPCCPlanner:
             Z = Zs
         u_cmd = np.clip(u_cmd, self.model.input_lower, self.model.input_upper)[:NU]
         log_row = {"solve_ms": res.solve_ms, "iterations": float(res.iterations),
-                   "q_u": q_u, "n_constrained": float(len(cols)), "cost": res.cost,
+                   "q_u": q_u, "n_constrained": float(L.shape[1]),
+                   "n_ships_constrained": float(len({int(hs.ship[c]) for c in cols})),
+                   "cost": res.cost,
                    "violation": res.max_violation, "s": self._s,
                    "failures": float(self.failures),
                    "slack": float(getattr(self.backend, "max_slack", 0.0))}
         status = str(res.status)
-        extras = {"plan_xy": Z[:, :2].copy(),
-                  "halfspaces": {obs.obstacles[i].name: np.column_stack(
-                      [hs.L[1:, i], hs.l[1:, i]]) for i in cols}}
+        extras = {"plan_xy": Z[:, :2].copy(), "plan_psi": Z[:, 2].copy(),
+                  "heading_floor": floor,
+                  "halfspaces": {_column_name(obs.obstacles, hs, c): np.column_stack(
+                      [hs.L[1:, c], hs.l[1:, c]]) for c in cols}}
         return ControlOutput(u=u_cmd, roles=dict(self.roles), log=log_row, status=status,
                              extras=extras)
 

@@ -10,8 +10,10 @@ that change between solves, so the problem is built once):
 - per stage k = 0..N, the path linearized at the predicted arc length s_hat_k:
   (x^P, y^P, psi^P)(s_hat_k) and s_hat_k itself, so that
   p^P(s) ~ p^P(s_hat_k) + t(s_hat_k) (s - s_hat_k);
-- per stage k = 1..N and ship slot i < n_max: the half-space (L, l) of (3.31);
-  unused slots are L = 0, l = 1 (always satisfied).
+- per stage k = 1..N and slot i < n_max: a linear pose constraint
+  a_x x + a_y y + a_psi psi <= b. The half-spaces (L, l) of (3.31) have a_psi = 0;
+  the head-on heading floor (docs/planner.md) has a = (0, 0, -1). Unused slots are
+  a = 0, b = 1 (always satisfied).
 
 Cost (3.3): q_v v^2 + u^T Q_u u + q_el e_l^2 + q_ec e_c^2 + q_u (u - u_ref)^2 per
 stage, with the path errors (3.10)-(3.11) and Q_u = diag(q_tau, q_tau, q_tau,
@@ -29,6 +31,8 @@ import numpy as np
 from seaway.vessel.model import NU, NX, VesselModel
 
 NZ = NX + 1       # state plus path parameter
+NA = 3            # coefficients of a linear pose constraint: x, y, psi
+HS = NA + 1       # parameters per constraint slot: coefficients and bound
 
 
 @dataclass(frozen=True)
@@ -61,14 +65,14 @@ class MPCCProblem:
         N, m = size.horizon, size.max_ships
         self.N, self.m = N, m
         # parameter layout
-        self.n_p = 3 + 2 + 4 * (N + 1) + 3 * m * N
+        self.n_p = 3 + 2 + 4 * (N + 1) + HS * m * N
         p = ca.SX.sym("p", self.n_p)
         theta, u_ref, q_u = p[0:3], p[3], p[4]
         ref = ca.reshape(p[5:5 + 4 * (N + 1)], 4, N + 1)
         off = 5 + 4 * (N + 1)
-        hs = ca.reshape(p[off:off + 3 * m * N], 3 * m, N)
+        hs = ca.reshape(p[off:off + HS * m * N], HS * m, N)
         self.p_slices = {"theta": slice(0, 3), "u_ref": 3, "q_u": 4,
-                          "ref": slice(5, off), "hs": slice(off, off + 3 * m * N)}
+                          "ref": slice(5, off), "hs": slice(off, off + HS * m * N)}
 
         F = model.rk4(size.dk_s, size.substeps)
         z = ca.SX.sym("z", NZ)
@@ -106,8 +110,9 @@ class MPCCProblem:
         cost += self.terminal_cost(Z[N], ref[:, N], u_ref, q_u)
         for k in range(1, N + 1):
             for i in range(m):
-                L = hs[3 * i:3 * i + 2, k - 1]
-                g_hs.append(L[0] * Z[k][0] + L[1] * Z[k][1] - hs[3 * i + 2, k - 1])
+                a = hs[HS * i:HS * i + NA, k - 1]
+                g_hs.append(a[0] * Z[k][0] + a[1] * Z[k][1] + a[2] * Z[k][2]
+                            - hs[HS * i + NA, k - 1])
         self.w, self.p, self.cost = wv, p, cost
         self.g = ca.vertcat(*g_dyn, *g_hs)
         self.n_dyn = N * NZ
@@ -133,21 +138,22 @@ class MPCCProblem:
 
     def parameters(self, theta: np.ndarray, u_ref: float, q_u: float, ref: np.ndarray,
                    L: np.ndarray, l: np.ndarray) -> np.ndarray:
-        """Pack the parameter vector; ``ref`` (4, N+1); ``L`` (N, n, 2); ``l`` (N, n)."""
+        """Pack the parameter vector; ``ref`` (4, N+1); ``L`` (N, n, 2) half-space normals
+        or (N, n, 3) pose-constraint coefficients (x, y, psi); ``l`` (N, n)."""
         N, m = self.N, self.m
         n = L.shape[1]
         if n > m:
-            raise ValueError(f"{n} constrained ships exceed the planner's max_ships = {m}")
-        hs = np.zeros((N, m, 3))
-        hs[:, :, 2] = 1.0
-        hs[:, :n, :2] = L
-        hs[:, :n, 2] = l
+            raise ValueError(f"{n} constraint slots needed, the planner has max_ships = {m}")
+        hs = np.zeros((N, m, HS))
+        hs[:, :, NA] = 1.0
+        hs[:, :n, :L.shape[2]] = L
+        hs[:, :n, NA] = l
         p = np.empty(self.n_p)
         p[0:3] = theta
         p[3] = u_ref
         p[4] = q_u
         p[self.p_slices["ref"]] = np.asarray(ref, dtype=float).T.ravel()
-        p[self.p_slices["hs"]] = hs.reshape(N, 3 * m).ravel()
+        p[self.p_slices["hs"]] = hs.reshape(N, HS * m).ravel()
         return p
 
     def shift_duals(self, lam_g: np.ndarray | None, lam_x: np.ndarray | None, stages: int

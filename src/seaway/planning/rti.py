@@ -27,7 +27,7 @@ import numpy as np
 from seaway.codegen import QuietCOutput, compiled, interpreted
 from seaway.planning.backends import PlanResult, SolveStatus, WarmStart
 from seaway.planning.hpipm_ocp import OcpQP, library
-from seaway.planning.problem import NZ, MPCCProblem
+from seaway.planning.problem import HS, NA, NZ, MPCCProblem
 from seaway.vessel.model import NU
 
 NB = NZ + NU     # variables per stage
@@ -70,7 +70,7 @@ class _QPStructure:
         jr, jc = (np.asarray(v) for v in jac_sp.get_triplet())
         h_tri = ca.MX.sym("h_tri", n_tri)
         a_jac = ca.MX.sym("a_jac", N * len(jr))
-        a_hs = ca.MX.sym("a_hs", N * mq * 2)
+        a_hs = ca.MX.sym("a_hs", N * mq * NA)
         g, lba, uba = ca.MX.sym("g", nw), ca.MX.sym("lba", r), ca.MX.sym("uba", r)
         lbx, ubx = ca.MX.sym("lbx", nw), ca.MX.sym("ubx", nw)
         # Hessian: symmetric blocks from their lower triangles
@@ -102,11 +102,11 @@ class _QPStructure:
                 src.append(0)
         for k in range(1, N + 1):
             for i in range(mq):
-                for c in range(2):
+                for c in range(NA):
                     rows.append(self.hs_rows[(k - 1) * mq + i])
                     cols.append(k * NB + c)
                     kind.append(2)
-                    src.append(((k - 1) * mq + i) * 2 + c)
+                    src.append(((k - 1) * mq + i) * NA + c)
         A_sp, order = _triplet(r, nw, rows, cols)
         kind, src = np.asarray(kind)[order], np.asarray(src)[order]
         parts = {0: a_jac, 2: a_hs}
@@ -201,7 +201,7 @@ class RTIBackend:
         sl = prob.p_slices
         theta, u_ref, q_u = p[sl["theta"]], p[sl["u_ref"]], p[sl["q_u"]]
         ref = p[sl["ref"]].reshape(N + 1, 4)
-        hs = p[sl["hs"]].reshape(N, m, 3)[:, :mq]
+        hs = p[sl["hs"]].reshape(N, m, HS)[:, :mq]
         W = w[:N * NB].reshape(N, NB)
         Z, U = W[:, :NZ], W[:, NZ:]
         zN = w[N * NB:]
@@ -218,8 +218,8 @@ class RTIBackend:
         HNc = (ve * np.maximum(np.abs(le), self.eps)) @ ve.T
         znext = np.vstack([Z[1:], zN[None, :]])
         gap = fz.T - znext                                       # (N, NZ)
-        pos = np.vstack([Z[1:, :2], zN[None, :2]])               # stages 1..N
-        lhs = np.einsum("kic,kc->ki", hs[:, :, :2], pos)
+        pose = np.vstack([Z[1:, :NA], zN[None, :NA]])            # stages 1..N
+        lhs = np.einsum("kic,kc->ki", hs[:, :, :NA], pose)
         J = Js.reshape(NZ, N, NB).transpose(1, 0, 2)           # (N, row, col)
         d_lo, d_hi = lbw - w, ubw - w
         if self.direct:
@@ -234,7 +234,7 @@ class RTIBackend:
         lam_x = None
         cost = float(np.sum(ell) + np.sum(ellN))
         gap_norm = float(np.max(np.abs(gap))) if gap.size else 0.0
-        hs_viol = float(np.max(lhs - hs[:, :, 2], initial=0.0))
+        hs_viol = float(np.max(lhs - hs[:, :, NA], initial=0.0))
         return dw, lam_g, lam_x, cost, max(gap_norm, hs_viol)
 
     def _solve_conic(self, qs, Hc, HNc, gs, gN, J, gap, hs, lhs, d_lo, d_hi, mq):
@@ -243,12 +243,12 @@ class RTIBackend:
         h_tri = np.concatenate([Hc[:, _TRI_I, _TRI_J].reshape(-1), HNc[_TRI_IN, _TRI_JN]])
         g = np.concatenate([gs.T.reshape(-1), gN])
         a_jac = J[:, self._jac_rows, self._jac_cols].reshape(-1)
-        a_hs = hs[:, :, :2].reshape(-1)
+        a_hs = hs[:, :, :NA].reshape(-1)
         lba = np.full(qs.n_c, -1e8)                              # HPIPM's "infinity"
         uba = np.empty(qs.n_c)
         lba[qs.dyn_rows] = -gap.reshape(-1)
         uba[qs.dyn_rows] = -gap.reshape(-1)
-        uba[qs.hs_rows] = np.minimum((hs[:, :, 2] - lhs).reshape(-1), 1e8)
+        uba[qs.hs_rows] = np.minimum((hs[:, :, NA] - lhs).reshape(-1), 1e8)
         with QuietCOutput():
             x, lam_a, _ = qs.qp(h_tri, g, a_jac, a_hs, lba, uba, d_lo, d_hi)
         if not qs.fun.stats().get("success", False):
@@ -274,9 +274,9 @@ class RTIBackend:
         lo = d_lo[:N * NB].reshape(N, NB)
         hi = d_hi[:N * NB].reshape(N, NB)
         C = np.zeros((N, mq, NZ))
-        C[:, :, :2] = hs[:, :, :2]
+        C[:, :, :NA] = hs[:, :, :NA]
         lg = np.full((N, mq), -1e8)
-        ug = np.minimum(hs[:, :, 2] - lhs, 1e8)
+        ug = np.minimum(hs[:, :, NA] - lhs, 1e8)
         args = (A, B, gap, Q, S, R, q, r, lo[:, NZ:], hi[:, NZ:], lo[0, :NZ], hi[0, :NZ],
                 C.transpose(col), lg, ug)
         self.max_slack = 0.0
@@ -311,8 +311,8 @@ class RTIBackend:
         cold = self._first or warm.lam_g is None or self._failed_last
         iters = self.first_iterations if cold else 1
         self.relaxed = False
-        hs = p[prob.p_slices["hs"]].reshape(self.N, self.m, 3)
-        n_active = int(np.count_nonzero(np.any(hs[:, :, :2] != 0.0, axis=(0, 2))))
+        hs = p[prob.p_slices["hs"]].reshape(self.N, self.m, HS)
+        n_active = int(np.count_nonzero(np.any(hs[:, :, :NA] != 0.0, axis=(0, 2))))
         mq = self._slots(n_active)
         status = SolveStatus.OK
         viol, cost = float("inf"), float("inf")

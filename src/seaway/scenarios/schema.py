@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import fields as dataclass_fields
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, create_model, model_validator
+from pydantic import BaseModel, ConfigDict, Field, StrictBool, create_model, model_validator
 
 from seaway.colregs.constraints import ConstraintSettings
 from seaway.colregs.encounter import RoleSettings
@@ -142,7 +142,8 @@ def _spec(name: str, settings: type, doc: str, types: dict[str, Any] | None = No
     """A schema section whose fields and defaults are those of a settings dataclass
     (one definition of each parameter set); ``types`` tightens individual fields."""
     types = types or {}
-    fields = {f.name: (types.get(f.name, NonNegFloat), f.default)
+    fields = {f.name: (types.get(f.name, StrictBool if f.type in (bool, "bool")
+                                 else NonNegFloat), f.default)
               for f in dataclass_fields(settings)}
     return create_model(name, __base__=_Strict, __doc__=doc, **extra, **fields)
 
