@@ -36,6 +36,9 @@ class MPCCSettings:
     constraints: ConstraintSettings = field(default_factory=ConstraintSettings)
     backend: str = "ipopt"
     first_solve_iterations: int = 300
+    # chapter 4, Algorithm 2: steer an azimuth to the angle a diagnoser asks for
+    # (Health.reconfigure) by switching the cost (4.22); False ignores such requests
+    honour_reconfigure: bool = True
 
 
 def make_backend(name: str, prob: MPCCProblem) -> Backend:
@@ -141,6 +144,17 @@ class MPCCPlanner:
                                                     psi_e, t - t_e, float(y[2]), cfg, role))
         return floor[1:] if np.isfinite(floor[1:]).any() else None
 
+    def _azimuth_cost(self, request: dict[str, float]) -> np.ndarray:
+        """(4.22): q_alpha alpha^2 normally; q_alpha0 (alpha - alpha0)^2 for an azimuth
+        a diagnoser asks to hold at alpha0 ({"alpha_l": ..} or {"alpha_r": ..})."""
+        az = self.prob.healthy_azimuth_cost()
+        if not (request and self.cfg.honour_reconfigure):
+            return az
+        for key, j in (("alpha_l", 0), ("alpha_r", 3)):
+            if key in request:
+                az[j:j + 3] = (0.0, self.cfg.weights.q_azimuth_target, float(request[key]))
+        return az
+
     def _path_reference(self, s_hat: np.ndarray) -> np.ndarray:
         sc = np.clip(s_hat, 0.0, self.path.length)
         pts = self.path.points(sc)
@@ -190,7 +204,8 @@ class MPCCPlanner:
         q_u = min((q_of[r] for r in self.roles.values()), default=w.q_u_so)
 
         ref = self._path_reference(Zs[:, 6])
-        p = self.prob.parameters(self.theta, self.u_ref, q_u, ref, L, lv)
+        az = self._azimuth_cost(obs.health.reconfigure)
+        p = self.prob.parameters(self.theta, self.u_ref, q_u, ref, L, lv, az)
         lbw, ubw = self.prob.bounds(z0)
         shift = int(round(self.dt / dk)) if abs(self.dt / dk - round(self.dt / dk)) < 1e-9 else 0
         warm = WarmStart(self.prob.pack(Zs, Us), *self.prob.shift_duals(*self._duals, shift))
@@ -208,6 +223,7 @@ class MPCCPlanner:
             Z = Zs
         u_cmd = np.clip(u_cmd, self.model.input_lower, self.model.input_upper)[:NU]
         log_row = {"solve_ms": res.solve_ms, "iterations": float(res.iterations),
+                   "reconfigured": float(az[1] > 0.0 or az[4] > 0.0),
                    "q_u": q_u, "n_constrained": float(L.shape[1]),
                    "n_ships_constrained": float(len({int(hs.ship[c]) for c in cols})),
                    "cost": res.cost,

@@ -7,6 +7,10 @@ that change between solves, so the problem is built once):
 
 - theta (3): thruster effectiveness used by the prediction model (healthy = 1);
 - u_ref, q_u: reference speed and its role-dependent weight (3.14);
+- az = (q_al, q_al0, alpha_l0, q_ar, q_ar0, alpha_r0): the azimuth cost (4.22)
+  q_a alpha^2 + q_a0 (alpha - alpha_0)^2 per azimuth; healthy operation has
+  q_a = q_azimuth, q_a0 = 0, and active isolation (chapter 4, Algorithm 2) swaps
+  them to steer one azimuth to its nulling angle alpha_0;
 - per stage k = 0..N, the path linearized at the predicted arc length s_hat_k:
   (x^P, y^P, psi^P)(s_hat_k) and s_hat_k itself, so that
   p^P(s) ~ p^P(s_hat_k) + t(s_hat_k) (s - s_hat_k);
@@ -15,10 +19,10 @@ that change between solves, so the problem is built once):
   the head-on heading floor (docs/planner.md) has a = (0, 0, -1). Unused slots are
   a = 0, b = 1 (always satisfied).
 
-Cost (3.3): q_v v^2 + u^T Q_u u + q_el e_l^2 + q_ec e_c^2 + q_u (u - u_ref)^2 per
-stage, with the path errors (3.10)-(3.11) and Q_u = diag(q_tau, q_tau, q_tau,
-q_alpha, q_alpha) (3.6)-(3.7); the same path and speed terms at stage N as the
-terminal cost.
+Cost (3.3): q_v v^2 + q_tau |tau|^2 + J_alpha + q_el e_l^2 + q_ec e_c^2
++ q_u (u - u_ref)^2 per stage, with the path errors (3.10)-(3.11), the thrust part of
+Q_u (3.6)-(3.7) and the azimuth part J_alpha of (4.22) above (= q_alpha |alpha|^2
+when healthy); the same path and speed terms at stage N as the terminal cost.
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from seaway.vessel.model import NU, NX, VesselModel
 
 NZ = NX + 1       # state plus path parameter
 NA = 3            # coefficients of a linear pose constraint: x, y, psi
+NAZ = 6           # azimuth-cost parameters (4.22): (q, q0, alpha0) for left and right
 HS = NA + 1       # parameters per constraint slot: coefficients and bound
 
 
@@ -47,6 +52,7 @@ class MPCCWeights:
     q_v: float = 250.0
     q_thrust: float = 0.1
     q_azimuth: float = 3.0
+    q_azimuth_target: float = 1.0e4   # (4.22) q_alpha0 while active isolation asks for an angle
 
 
 @dataclass(frozen=True)
@@ -65,14 +71,15 @@ class MPCCProblem:
         N, m = size.horizon, size.max_ships
         self.N, self.m = N, m
         # parameter layout
-        self.n_p = 3 + 2 + 4 * (N + 1) + HS * m * N
+        self.n_p = 3 + 2 + NAZ + 4 * (N + 1) + HS * m * N
         p = ca.SX.sym("p", self.n_p)
-        theta, u_ref, q_u = p[0:3], p[3], p[4]
-        ref = ca.reshape(p[5:5 + 4 * (N + 1)], 4, N + 1)
-        off = 5 + 4 * (N + 1)
+        theta, u_ref, q_u, azp = p[0:3], p[3], p[4], p[5:5 + NAZ]
+        r0 = 5 + NAZ
+        ref = ca.reshape(p[r0:r0 + 4 * (N + 1)], 4, N + 1)
+        off = r0 + 4 * (N + 1)
         hs = ca.reshape(p[off:off + HS * m * N], HS * m, N)
-        self.p_slices = {"theta": slice(0, 3), "u_ref": 3, "q_u": 4,
-                          "ref": slice(5, off), "hs": slice(off, off + HS * m * N)}
+        self.p_slices = {"theta": slice(0, 3), "u_ref": 3, "q_u": 4, "az": slice(5, r0),
+                          "ref": slice(r0, off), "hs": slice(off, off + HS * m * N)}
 
         F = model.rk4(size.dk_s, size.substeps)
         z = ca.SX.sym("z", NZ)
@@ -90,8 +97,11 @@ class MPCCProblem:
         e_c = ca.sin(r[2]) * dx - ca.cos(r[2]) * dy              # (3.11)
         w = weights
         path_cost = w.q_el * e_l ** 2 + w.q_ec * e_c ** 2 + qu * (z[3] - ur) ** 2
-        input_cost = (w.q_thrust * ca.sumsqr(u[0:3]) + w.q_azimuth * ca.sumsqr(u[3:5]))
-        self.stage_cost = ca.Function("mpcc_stage_cost", [z, u, r, ur, qu],
+        az = ca.SX.sym("az", NAZ)
+        azimuth_cost = (az[0] * u[3] ** 2 + az[1] * (u[3] - az[2]) ** 2        # (4.22), left
+                        + az[3] * u[4] ** 2 + az[4] * (u[4] - az[5]) ** 2)     # and right
+        input_cost = w.q_thrust * ca.sumsqr(u[0:3]) + azimuth_cost
+        self.stage_cost = ca.Function("mpcc_stage_cost", [z, u, r, ur, qu, az],
                                       [path_cost + w.q_v * z[4] ** 2 + input_cost])
         self.terminal_cost = ca.Function("mpcc_terminal_cost", [z, r, ur, qu],
                                          [path_cost + w.q_v * z[4] ** 2])
@@ -105,7 +115,7 @@ class MPCCProblem:
         cost = 0
         g_dyn, g_hs = [], []
         for k in range(N):
-            cost += self.stage_cost(Z[k], U[k], ref[:, k], u_ref, q_u)
+            cost += self.stage_cost(Z[k], U[k], ref[:, k], u_ref, q_u, azp)
             g_dyn.append(self.stage_dynamics(Z[k], U[k], theta) - Z[k + 1])
         cost += self.terminal_cost(Z[N], ref[:, N], u_ref, q_u)
         for k in range(1, N + 1):
@@ -136,8 +146,13 @@ class MPCCProblem:
         ub[self.z_index[0]] = z0
         return lb, ub
 
+    def healthy_azimuth_cost(self) -> np.ndarray:
+        """az with q_alpha on both azimuths and no target (table 3.1)."""
+        q = self.weights.q_azimuth
+        return np.array([q, 0.0, 0.0, q, 0.0, 0.0])
+
     def parameters(self, theta: np.ndarray, u_ref: float, q_u: float, ref: np.ndarray,
-                   L: np.ndarray, l: np.ndarray) -> np.ndarray:
+                   L: np.ndarray, l: np.ndarray, az: np.ndarray | None = None) -> np.ndarray:
         """Pack the parameter vector; ``ref`` (4, N+1); ``L`` (N, n, 2) half-space normals
         or (N, n, 3) pose-constraint coefficients (x, y, psi); ``l`` (N, n)."""
         N, m = self.N, self.m
@@ -152,6 +167,7 @@ class MPCCProblem:
         p[0:3] = theta
         p[3] = u_ref
         p[4] = q_u
+        p[self.p_slices["az"]] = self.healthy_azimuth_cost() if az is None else az
         p[self.p_slices["ref"]] = np.asarray(ref, dtype=float).T.ravel()
         p[self.p_slices["hs"]] = hs.reshape(N, HS * m).ravel()
         return p

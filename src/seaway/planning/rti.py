@@ -27,7 +27,7 @@ import numpy as np
 from seaway.codegen import QuietCOutput, compiled, interpreted
 from seaway.planning.backends import PlanResult, SolveStatus, WarmStart
 from seaway.planning.hpipm_ocp import OcpQP, library
-from seaway.planning.problem import HS, NA, NZ, MPCCProblem
+from seaway.planning.problem import HS, NA, NAZ, NZ, MPCCProblem
 from seaway.vessel.model import NU
 
 NB = NZ + NU     # variables per stage
@@ -156,13 +156,14 @@ class RTIBackend:
         r = ca.SX.sym("r", 4)
         ur, qu = ca.SX.sym("ur"), ca.SX.sym("qu")
         th = ca.SX.sym("th", 3)
+        az = ca.SX.sym("az", NAZ)
         v = ca.vertcat(z, u)
-        ell = prob.stage_cost(z, u, r, ur, qu)
+        ell = prob.stage_cost(z, u, r, ur, qu, az)
         fz = prob.stage_dynamics(z, u, th)
         lag = ell + ca.dot(lam, fz)
         H = ca.hessian(lag, v)[0]
         J = ca.jacobian(fz, v)
-        stage = ca.Function("rti_stage", [z, u, lam, r, ur, qu, th],
+        stage = ca.Function("rti_stage", [z, u, lam, r, ur, qu, th, az],
                             [ca.densify(H), ca.densify(ca.gradient(ell, v)), ca.densify(J),
                              fz, ell])
         ellN = prob.terminal_cost(z, r, ur, qu)
@@ -199,7 +200,7 @@ class RTIBackend:
         prob, N, m = self.prob, self.N, self.m
         qs = None if self.direct else self._qp(mq)
         sl = prob.p_slices
-        theta, u_ref, q_u = p[sl["theta"]], p[sl["u_ref"]], p[sl["q_u"]]
+        theta, u_ref, q_u, az = p[sl["theta"]], p[sl["u_ref"]], p[sl["q_u"]], p[sl["az"]]
         ref = p[sl["ref"]].reshape(N + 1, 4)
         hs = p[sl["hs"]].reshape(N, m, HS)[:, :mq]
         W = w[:N * NB].reshape(N, NB)
@@ -207,7 +208,8 @@ class RTIBackend:
         zN = w[N * NB:]
         Hs, gs, Js, fz, ell = self._stage(Z.T, U.T, lam_dyn.reshape(N, NZ).T, ref[:N].T,
                                           np.full((1, N), u_ref), np.full((1, N), q_u),
-                                          np.tile(theta[:, None], (1, N)))
+                                          np.tile(theta[:, None], (1, N)),
+                                          np.tile(az[:, None], (1, N)))
         HN, gN, ellN = self._term(zN, ref[N], u_ref, q_u)
         # exact Hessian blocks, convexified by eigenvalue mirroring (|lambda| >= eps)
         Hb = Hs.reshape(NB, N, NB).transpose(1, 2, 0)

@@ -157,7 +157,8 @@ def simulate(name: str, plant: VesselModel, x0: np.ndarray, path: Path,
         detected[k] = health.detected
         isolated[k] = health.isolated_as or ""
         estimate[k] = health.estimate
-        for key, val in out.log.items():
+        for key, val in [*out.log.items(),
+                         *((f"diag_{f}", v) for f, v in health.flags.items())]:
             if key not in logs:
                 logs[key] = np.full(n, np.nan)
             logs[key][k] = float(val)

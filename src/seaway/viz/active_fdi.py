@@ -3,8 +3,8 @@
 The simulator does not keep ``Health.flags`` in :class:`~seaway.sim.loop.RunResult`
 today, so these functions take the per-sample record of the diagnoser as well
 (``ActiveDiagnoser.history`` and ``ActiveDiagnoser.events``). When the run's logs
-carry the flags themselves (columns ``eps_<i>``, ``epsbar_<i>``, ``D_<i>`` in
-``result.logs``, e.g. once the loop copies the flags), ``history`` may be omitted.
+carry the flags themselves (the loop copies ``Health.flags`` into ``result.logs`` as
+``diag_eps_<i>``, ``diag_epsbar_<i>``, ``diag_D_<i>``), ``history`` may be omitted.
 
 - :func:`arr_figure`: residual norm |eps_i|, threshold eps_bar_i and decision D_i per
   ARR (figures 4.4-4.6), with the fault, detection and isolation times;
@@ -64,10 +64,10 @@ def diagnosis_series(result: RunResult, history: Mapping[str, Any] | None = None
         D = np.maximum.accumulate(viol.astype(int), axis=0)
         req = np.asarray(history.get("alpha_request", np.full(len(t), np.nan)), dtype=float)
         return {"t": t, "eps": eps, "epsbar": bar, "D": D, "alpha_request": req}
-    logs = result.logs
+    logs = {k[5:]: v for k, v in result.logs.items() if k.startswith("diag_")}  # the loop's
     if not all(f"eps_{s}" in logs for s in STATES):
         raise ValueError("no diagnosis record: pass the diagnoser's history (the run's logs "
-                         "carry no eps_<state> columns)")
+                         "carry no diag_eps_<state> columns)")
     return {"t": np.asarray(result.t), "eps": np.column_stack([logs[f"eps_{s}"] for s in STATES]),
             "epsbar": np.column_stack([logs[f"epsbar_{s}"] for s in STATES]),
             "D": np.column_stack([logs[f"D_{s}"] for s in STATES]),
