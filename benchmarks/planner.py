@@ -2,6 +2,7 @@
 closed-loop outcomes of both backends on the five chapter-3 scenarios.
 
     .venv/bin/python benchmarks/planner.py [--quick]     # writes bench/planner.json
+    .venv/bin/python benchmarks/planner.py --tables      # its tables as Markdown
 
 Per-step times are the backend's solve time (linearization + QP for RTI, the whole
 NLP for IPOPT) and the whole controller step (roles, constraints, solve), both over
@@ -121,11 +122,50 @@ def outcomes(backends: tuple[str, ...]) -> list[dict]:
     return rows
 
 
+def _failing(row: dict) -> str:
+    comp = row.get("compliance") or {"ships": {}}
+    bad = [f"{ship} {key}" for ship, v in comp["ships"].items()
+           for key, c in v["checks"].items() if c["passed"] is False]
+    return "; ".join(bad) or "–"
+
+
+def tables(path: str) -> str:
+    """The two Markdown tables of docs/planner.md from a bench/planner.json."""
+    d = json.loads(Path(path).read_text())
+    by = {(r["n_o"], r["backend"]): r for r in d["timing"]}
+    lines = ["| n_o | RTI solve median / p99 (ms) | RTI step median (ms) | IPOPT solve median "
+             "/ p99 (ms) | RTI relaxed or failed steps | IPOPT failed steps | collision "
+             "RTI / IPOPT |", "|---|---|---|---|---|---|---|"]
+    for n in sorted({k[0] for k in by}):
+        r, i = by.get((n, "rti")), by.get((n, "ipopt"))
+        if r is None or i is None:
+            continue
+        yn = ("yes" if r["collided"] else "no") + " / " + ("yes" if i["collided"] else "no")
+        lines.append(f"| {n} | {r['solve_ms']['median']:.2f} / {r['solve_ms']['p99']:.2f} | "
+                     f"{r['step_ms']['median']:.2f} | {i['solve_ms']['median']:.1f} / "
+                     f"{i['solve_ms']['p99']:.0f} | {r['failures']} | {i['failures']} | {yn} |")
+    lines += ["", "| scenario | backend | collided | min clearance (m) | hull clearance (m) "
+              "| cross-track mean (m) | relaxed / failed steps | solve median (ms) | failing "
+              "compliance checks |", "|---|---|---|---|---|---|---|---|---|"]
+    for o in d["outcomes"]:
+        hull = min((v["checks"]["clearance"]["value"] for v in
+                    (o.get("compliance") or {"ships": {}})["ships"].values()), default=None)
+        lines.append(f"| {o['scenario']} | {o['backend']} | {'yes' if o['collided'] else 'no'} "
+                     f"| {min(o['min_clearance'].values()):.3f} | "
+                     f"{'–' if hull is None else f'{hull:.2f}'} | {o['cross_track_mean']:.3f} | "
+                     f"{o['failures']} | {o['solve_ms']['median']:.1f} | {_failing(o)} |")
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="fewer ship counts, shorter runs")
     ap.add_argument("--out", default=str(ROOT / "bench" / "planner.json"))
+    ap.add_argument("--tables", action="store_true", help="print the tables of --out and stop")
     args = ap.parse_args(argv)
+    if args.tables:
+        print(tables(args.out))
+        return
     backends = ("rti", "ipopt")
     counts = (0, 1, 2, 10) if args.quick else (0, 1, 2, 4, 6, 10, 20)
     duration = 30.0 if args.quick else 40.0

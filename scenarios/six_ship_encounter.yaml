@@ -4,11 +4,12 @@
 # (the ASV slows down); then OV4 meets it head-on and OV5 crosses from port,
 # also non-compliant. OV1-OV4 are on collision courses with the ASV's undisturbed
 # track (1 m/s along x). The ASV's earlier give-way maneuvers (overtaking OV1
-# takes long at 0.5 m/s relative speed) put it about 17 s behind that schedule by
-# the time of the later encounters, so the two non-compliant ships are placed on
+# takes long at 0.5 m/s relative speed) put it a few seconds behind that schedule,
+# and its emergency for OV6 costs more, so the two non-compliant ships are placed on
 # collision courses with where the MPCC planner's ASV is then (x = 100 m at
-# t = 117 s, x = 128 m at t = 146 s); the LOS baseline, which does not slow
-# down, meets them earlier and may pass behind them.
+# t = 103 s, x = 128 m at t = 146 s; measured with the heading floors on). The LOS
+# baseline, which does not slow down, meets them at other times and may pass them
+# far off.
 schema_version: 1
 name: six_ship_encounter
 description: Overtaking, two starboard crossings, a head-on and two non-compliant port crossings.
@@ -33,7 +34,7 @@ obstacles:
     start: {x: 58.0, y: 58.0, psi_deg: 270.0}
     speed: 1.0
     behaviour: {type: constant_velocity}
-  - name: OV6            # from port, non-compliant; crosses x = 100 m at t = 117 s
+  - name: OV6            # from port, non-compliant; crosses x = 100 m at t = 103 s
     start: {x: 100.0, y: -123.6, psi_deg: 90.0}
     speed: 1.2
     behaviour: {type: non_compliant}
