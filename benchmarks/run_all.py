@@ -81,6 +81,10 @@ def main() -> None:
     import planner  # benchmarks/ is on sys.path when run as a script
 
     planner.main(["--quick"] if args.quick else [])
+    print()
+    import setmembership  # chapter 5: per-update times, healthy seeds, fault case
+
+    setmembership.main(["--quick"] if args.quick else [])
 
 
 if __name__ == "__main__":

@@ -24,4 +24,8 @@ environment:
     distribution: uniform
     bound: [0.01, 0.01, 0.001, 0.007, 0.005, 0.012]
 planner: {type: los}
-diagnosis: {type: none}
+diagnosis:                  # chapter 5, with the noise-ignoring prior art alongside (fig. 5.8)
+  type: set_membership
+  phi: 1
+  compare:
+    - {name: baseline, ignore_noise: true}

@@ -32,4 +32,8 @@ environment:
     distribution: uniform
     bound: [0.01, 0.01, 0.001, 0.007, 0.005, 0.012]
 planner: {type: los}
-diagnosis: {type: none}
+diagnosis:                  # chapter 5: set membership, phi = 1 against phi = 0 (figure 5.11)
+  type: set_membership
+  phi: 1
+  compare:
+    - {name: phi0, phi: 0}

@@ -84,6 +84,9 @@ def _run(args: argparse.Namespace) -> int:
         from seaway.viz.plots import plot_run
 
         written += [p.name for p in plot_run(result, out)]
+        from seaway.viz.setmembership import plot_diagnosis  # [] for other diagnosers
+
+        written += [p.name for p in plot_diagnosis(run.diagnoser, result, out)]
     if args.animate:
         from seaway.viz.animate import animate_run
 

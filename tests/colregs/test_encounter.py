@@ -159,3 +159,20 @@ def test_next_role_table():
     assert next_role(Role.GIVE_WAY, T(rsk=False)) is Role.GIVE_WAY
     assert next_role(Role.EMERGENCY, T(emg=False)) is Role.STAND_ON
     assert next_role(Role.EMERGENCY, T(emg=True, hdn=True)) is Role.EMERGENCY
+    # the risk condition on EM entry (RoleSettings.emergency_needs_risk)
+    assert next_role(Role.STAND_ON, T(emg=True, rsk=False)) is Role.EMERGENCY
+    assert next_role(Role.STAND_ON, T(emg=True, rsk=False), emergency_needs_risk=True) \
+        is Role.STAND_ON
+    assert next_role(Role.STAND_ON, T(emg=True), emergency_needs_risk=True) is Role.EMERGENCY
+    assert next_role(Role.EMERGENCY, T(emg=True, rsk=False), emergency_needs_risk=True) \
+        is Role.EMERGENCY                                # held until it leaves rho_emg
+
+
+def test_ship_inside_rho_emg_on_a_clearing_course_is_no_emergency():
+    # Imazu 13's slow ship: 7 m on the port beam, 0.7 m/s on a course 10 deg to starboard;
+    # d_cpa = 6.2 m > rho + rho_i + rho_s = 3.3 m: no risk of collision
+    sh = ObstacleState("TS2", 0.6, -6.9, math.radians(10.0), 0.7, 1.25, 0.29)
+    x = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+    assert assess(x, (sh,), RHO)["TS2"] is Role.STAND_ON
+    printed = RoleSettings(emergency_needs_risk=False)
+    assert assess(x, (sh,), RHO, cfg=printed)["TS2"] is Role.EMERGENCY

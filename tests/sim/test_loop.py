@@ -125,7 +125,9 @@ def test_cli_run_writes_the_contract_files(tmp_path):
     f = s["faults"][0]
     assert (f["thruster"], f["time"], f["effectiveness"]) == ("right", 20.0, 0.2)
     for key in ("detected_at", "isolated_as", "isolated_at", "estimate"):
-        assert f[key] is None          # no diagnoser in this scenario
+        assert key in f                # the scenario names the set-membership diagnoser
+    assert s["diagnoser"] == "SetMembershipDiagnoser"
+    assert f["detected_at"] is None or f["detected_at"] >= 20.0
     assert s["false_alarms"] == 0
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
     for col in ("t", "x", "y", "psi", "u", "v", "r", "tau_l", "tau_r", "tau_b", "alpha_l",

@@ -67,3 +67,11 @@ def test_bad_box_is_refused():
         F.natural((np.array([1.0, 0.0]), np.array([0.0, 1.0])), np.array([1.0]))
     with pytest.raises(ValueError, match="expected 2"):
         F.natural((np.zeros(3), np.ones(3)), np.array([1.0]))
+
+
+def test_rounding_mode_is_left_at_nearest():
+    """codac switches the processor to round-upward; seaway puts it back."""
+    F = IntervalFunction(_fun())
+    F.tight((np.array([-1.0, 0.5]), np.array([2.0, 1.0])), np.array([2.0]))
+    assert repr(float("0.29")) == "0.29"
+    assert 0.1 + 0.2 == 0.30000000000000004 and 1.0 + 1e-17 == 1.0   # upward: > 1

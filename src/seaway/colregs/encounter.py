@@ -25,6 +25,10 @@ class RoleSettings:
     rho_enc_m: float = 21.0     # encounter radius (3.22a)
     rho_emg_m: float = 10.0     # emergency radius (3.22h)
     psi_h_rad: float = 0.25     # head-on sector half-width (3.22c)
+    # EM entry (3.23c) as printed is d < rho_emg alone; True also asks for a risk of
+    # collision (3.22b), so that a ship inside rho_emg on a course that clears the ASV
+    # (e.g. Imazu problem 13's slow ship abeam) is no emergency (docs/colregs.md)
+    emergency_needs_risk: bool = True
 
 
 @dataclass(frozen=True)
@@ -103,17 +107,19 @@ def terms(e: Encounter, rho: float, rho_i: float, cfg: RoleSettings) -> Terms:
     )
 
 
-def next_role(role: Role, t: Terms, forced_give_way: bool = False) -> Role:
+def next_role(role: Role, t: Terms, forced_give_way: bool = False,
+              emergency_needs_risk: bool = False) -> Role:
     """One transition of the FSM of figure 3.3 with (3.23).
 
     SO -> GW on (3.23a) (or, Rule 18 (a), when the other ship is not power-driven and
     risk of collision exists inside the encounter radius); GW -> SO on (3.23b);
-    SO -> EM on (3.23c); EM -> SO on (3.23d). EM is entered only from SO.
+    SO -> EM on (3.23c) (with ``emergency_needs_risk``: and a risk of collision);
+    EM -> SO on (3.23d). EM is entered only from SO.
     """
     if role is Role.STAND_ON:
         if t.gw_entry or (forced_give_way and t.enc and t.rsk):
             return Role.GIVE_WAY
-        if t.emg:
+        if t.emg and (t.rsk or not emergency_needs_risk):
             return Role.EMERGENCY
         return Role.STAND_ON
     if role is Role.GIVE_WAY:
@@ -134,5 +140,5 @@ def assess(x: np.ndarray, ships: tuple[ObstacleState, ...], rho: float,
     for sh in ships:
         e = encounter(x, sh)
         out[sh.name] = next_role(prev.get(sh.name, Role.STAND_ON), terms(e, rho, sh.radius, cfg),
-                                 sh.status.forces_give_way)
+                                 sh.status.forces_give_way, cfg.emergency_needs_risk)
     return out

@@ -63,6 +63,9 @@ def _shift(Z: np.ndarray, U: np.ndarray, frac: float) -> tuple[np.ndarray, np.nd
     return Zs, U[ui].copy()
 
 
+FLOOR_SCALE = 20.0     # m/rad: one degree of heading floor ~ 0.35 m of half-space
+
+
 def _column_name(ships: tuple, hs: Halfspaces, c: int) -> str:
     name = ships[hs.ship[c]].name
     return name if c < len(ships) else f"{name} (Rule 8.b)"
@@ -136,8 +139,8 @@ class MPCCPlanner:
             role = self.roles.get(sh.name, Role.STAND_ON)
             if sh.name not in self._entry or role is Role.STAND_ON:
                 continue
-            if encounter(y, sh).t_cpa <= 0.0:          # no longer closing: released
-                continue
+            if role is Role.GIVE_WAY and encounter(y, sh).t_cpa <= 0.0:
+                continue                    # GW: released once the ship no longer closes
             psi_e, t_e = self._entry[sh.name]
             psi_e += 2 * math.pi * round((y[2] - psi_e) / (2 * math.pi))
             floor = np.maximum(floor, heading_floor(Zs[:, :2], Zs[:, 2], sh, self.prob.size.dk_s,
@@ -194,11 +197,14 @@ class MPCCPlanner:
         L[:, :, :2] = hs.L[1:, cols]
         lv = hs.l[1:, cols]
         floor = self._floor(obs.t, y, obs, Zs)
-        if floor is not None and len(cols) < m:     # one slot: -psi_k <= -floor_k
+        if floor is not None and len(cols) < m:     # one slot: -c psi_k <= -c floor_k
+            # c = FLOOR_SCALE m/rad: the same hard constraint, but in the relaxed QP's exact
+            # L1 penalty one degree below the floor weighs like c pi / 180 m of a half-space
+            c, ok = FLOOR_SCALE, np.isfinite(floor)
             A = np.zeros((self.prob.N, 1, 3))
-            A[np.isfinite(floor), 0, 2] = -1.0
+            A[ok, 0, 2] = -c
             L = np.concatenate([L, A], axis=1)
-            lv = np.concatenate([lv, np.where(np.isfinite(floor), -floor, 1.0)[:, None]], axis=1)
+            lv = np.concatenate([lv, np.where(ok, -c * floor, 1.0)[:, None]], axis=1)
         w = self.cfg.weights
         q_of = {Role.STAND_ON: w.q_u_so, Role.GIVE_WAY: w.q_u_gw, Role.EMERGENCY: w.q_u_em}
         q_u = min((q_of[r] for r in self.roles.values()), default=w.q_u_so)

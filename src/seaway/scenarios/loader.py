@@ -53,7 +53,7 @@ def _loc(loc: tuple[Any, ...]) -> str:
     return out or "(top level)"
 
 
-_TAGS = ("waypoints", "sinusoid", "los", "mpcc", "none")
+_TAGS = ("waypoints", "sinusoid", "los", "mpcc", "none", "set_membership")
 
 
 def _one_line(text: str) -> str:
@@ -192,6 +192,36 @@ def build_controller(sc: Scenario, model: VesselModel, path: RefPath) -> Control
     return MPCCPlanner(model, path, sc.ego.reference_speed, sc.dt, settings)
 
 
+def build_diagnoser(sc: Scenario, model: VesselModel) -> Diagnoser:
+    """The diagnoser a scenario's ``diagnosis`` section names."""
+    dg = sc.diagnosis
+    if dg.type == "none":
+        return NoDiagnosis()
+    from seaway.diagnosis.setmembership.diagnoser import (
+        SetMembershipDiagnoser,
+        SetMembershipSettings,
+    )
+
+    env = sc.environment
+    d_bar = dg.disturbance_bound
+    if d_bar is None:
+        if env.disturbance.enters != "state":
+            raise ValueError("diagnosis.disturbance_bound: set_membership needs the "
+                             "disturbance on the state (environment.disturbance.enters: "
+                             "state) or an explicit disturbance_bound")
+        d_bar = env.disturbance.bound
+    n_bar = dg.noise_bound if dg.noise_bound is not None else env.noise.bound
+    settings = SetMembershipSettings(
+        phi=dg.phi, enclosure=dg.enclosure, ignore_noise=dg.ignore_noise,
+        model_error=dg.model_error, substeps=dg.substeps, window=dg.window,
+        lambda_max=dg.lambda_max, alpha=dg.alpha, whiten=dg.whiten,
+        regularize_to=dg.regularize_to)
+    compare = {v.name: {k: val for k, val in v.model_dump().items()
+                        if k != "name" and val is not None} for v in dg.compare}
+    return SetMembershipDiagnoser(model, sc.dt, d_bar, n_bar, settings,
+                                  plant_substeps=env.plant_substeps, compare=compare)
+
+
 def build_run(sc: Scenario, base_dir: str | Path | None = None) -> Run:
     """Turn a validated scenario into models, initial state, ships, controller and config.
 
@@ -213,5 +243,5 @@ def build_run(sc: Scenario, base_dir: str | Path | None = None) -> Run:
         goal_radius_m=sc.ego.goal_radius, stop_at_goal=sc.stop_at_goal,
     )
     controller = build_controller(sc, model, path)
-    diagnoser = NoDiagnosis()
+    diagnoser = build_diagnoser(sc, model)
     return Run(sc, plant, model, x0, path, build_ships(sc), controller, diagnoser, config)

@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, create_model, mod
 from seaway.colregs.constraints import ConstraintSettings
 from seaway.colregs.encounter import RoleSettings
 from seaway.control.los import LOSSettings
+from seaway.diagnosis.setmembership.diagnoser import SetMembershipSettings
 from seaway.planning.problem import MPCCWeights, ProblemSize
 
 SCHEMA_VERSION = 1
@@ -186,7 +187,47 @@ class NoDiagnosisSpec(_Strict):
     type: Literal["none"]
 
 
-DiagnosisSpec = Annotated[NoDiagnosisSpec, Field(discriminator="type")]
+SMVariantName = Annotated[str, Field(pattern=r"^[A-Za-z][A-Za-z0-9_]*$", max_length=32)]
+
+
+class SetMembershipVariant(_Strict):
+    """A further configuration run on the same measurements, for comparison figures."""
+
+    name: SMVariantName
+    phi: Annotated[int, Field(ge=0, le=2)] | None = None
+    ignore_noise: bool | None = None
+    enclosure: Literal["natural", "centered", "tight"] | None = None
+    model_error: Literal["interval", "sampled", "none"] | None = None
+
+
+class SetMembershipSpec(_Strict):
+    """Chapter 5: set-membership fault detection, isolation and estimation."""
+
+    type: Literal["set_membership"]
+    phi: Annotated[int, Field(ge=0, le=2)] = SetMembershipSettings.phi
+    enclosure: Literal["natural", "centered", "tight"] = SetMembershipSettings.enclosure
+    ignore_noise: bool = SetMembershipSettings.ignore_noise
+    model_error: Literal["interval", "sampled", "none"] = SetMembershipSettings.model_error
+    substeps: Annotated[int, Field(ge=1, le=8)] = SetMembershipSettings.substeps
+    window: Annotated[int, Field(ge=1, le=100_000)] = SetMembershipSettings.window
+    lambda_max: NonNegFloat = SetMembershipSettings.lambda_max
+    alpha: NonNegFloat = SetMembershipSettings.alpha
+    whiten: bool = SetMembershipSettings.whiten
+    regularize_to: Literal["centroid", "previous"] = SetMembershipSettings.regularize_to
+    disturbance_bound: Bound6 | None = None       # default: environment.disturbance.bound
+    noise_bound: Bound6 | None = None             # default: environment.noise.bound
+    compare: list[SetMembershipVariant] = []
+
+    @model_validator(mode="after")
+    def _unique(self) -> SetMembershipSpec:
+        names = [v.name for v in self.compare]
+        if "main" in names or len(set(names)) != len(names):
+            raise ValueError("@compare: variant names must be unique and not 'main'")
+        return self
+
+
+# chapter 4's `active` diagnoser joins this union (discriminated on `type`)
+DiagnosisSpec = Annotated[NoDiagnosisSpec | SetMembershipSpec, Field(discriminator="type")]
 
 
 class Scenario(_Strict):

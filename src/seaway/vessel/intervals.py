@@ -24,11 +24,45 @@ chapter 5's slabs (h_f of (5.15)).
 
 from __future__ import annotations
 
+import ctypes
+import functools
 from collections.abc import Callable, Sequence
 
 import casadi as ca
-import codac
 import numpy as np
+
+_FE_TONEAREST = 0
+
+
+def restore_rounding() -> None:
+    """Set the floating-point rounding mode back to round-to-nearest.
+
+    codac 2.1.2 leaves the processor at FE_UPWARD after ``import codac`` and after some
+    of its operations (sin, cos): float("0.29") then parses as 0.29000000000000004 and
+    every later numpy operation of the process rounds up. Called after the import and
+    after every evaluation here.
+    """
+    try:
+        libm = ctypes.CDLL("libm.so.6")
+    except OSError:       # not glibc: nothing known to restore
+        return
+    if libm.fegetround() != _FE_TONEAREST:
+        libm.fesetround(_FE_TONEAREST)
+
+
+import codac  # noqa: E402  (after restore_rounding, which must follow it)
+
+restore_rounding()
+
+
+def _nearest_after(method):
+    @functools.wraps(method)
+    def call(*args, **kwargs):
+        try:
+            return method(*args, **kwargs)
+        finally:
+            restore_rounding()
+    return call
 
 Box = tuple[np.ndarray, np.ndarray]
 
@@ -122,17 +156,20 @@ class IntervalFunction:
         self.fun = fun if fun.is_a("SXFunction") else fun.expand()
         self.n_in = [self.fun.nnz_in(i) for i in range(self.fun.n_in())]
         self._nat = _compile(self.fun)
+        restore_rounding()
         ins = [ca.SX.sym(f"a{i}", self.fun.sparsity_in(i)) for i in range(self.fun.n_in())]
         outs = self.fun(*ins)
         outs = outs if isinstance(outs, (list, tuple)) else [outs]
         jac = [ca.densify(ca.jacobian(ca.vec(o), ins[0])) for o in outs]
         self._jac = _compile(ca.Function(f"{self.fun.name()}_jac", ins, jac))
 
+    @_nearest_after
     def natural(self, *args: Box | np.ndarray) -> list[Box]:
         """The natural interval extension [f]([x], ...)."""
         iv = [_as_intervals(a, n) for a, n in zip(args, self.n_in, strict=True)]
         return [_to_box(o) for o in self._nat(*iv)]
 
+    @_nearest_after
     def centered(self, *args: Box | np.ndarray) -> list[Box]:
         """The centred form f(c, ...) + [J]([x], ...) ([x] - c), c = mid([x])."""
         iv = [_as_intervals(a, n) for a, n in zip(args, self.n_in, strict=True)]

@@ -35,5 +35,7 @@ def test_series_decisions_are_the_latched_violations(right_fault_run):
     assert np.all(np.diff(s["D"], axis=0) >= 0)
     first_u = s["t"][np.argmax(s["D"][:, 3])]
     assert first_u == pytest.approx(diag.events["first_violation"]["u"])
-    with pytest.raises(ValueError):
-        diagnosis_series(res)                             # flags are not in the run's logs
+    # the loop keeps Health.flags as diag_* logs: the same series without the history
+    logged = diagnosis_series(res)
+    np.testing.assert_array_equal(logged["D"][1:], s["D"])
+    np.testing.assert_allclose(logged["eps"][1:], s["eps"])

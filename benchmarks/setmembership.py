@@ -1,0 +1,183 @@
+"""Set-membership diagnosis benchmark (chapter 5): the issue's measured bars.
+
+    .venv/bin/python benchmarks/setmembership.py [--seeds 50] [--quick]   # bench/setmembership.json
+
+1. per-update time for p = 3 and phi = 0, 1, 2 (replaying the measurements of one
+   closed-loop run of straight_fault_right through each configuration);
+2. widths of the enclosure of f (natural, centred, their intersection) and of the
+   splitting error (online interval vs the sampled global bound), median over a run;
+3. the healthy sinusoid over many seeds: does our FPS ever empty, does it always hold
+   theta = (1, 1, 1), and how often does the noise-ignoring prior art empty;
+4. the straight-path fault case (theta_r = 0.2 at 20 s) with phi = 1 and phi = 0:
+   detection and isolation times, the final estimate, and how much the regularized
+   and unregularized estimates vary after re-initialization.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import platform
+import time
+from pathlib import Path
+
+import numpy as np
+
+from seaway.diagnosis.setmembership.diagnoser import SetMembershipDiagnoser, SetMembershipSettings
+from seaway.scenarios.loader import build_run, load_scenario
+from seaway.sim.faults import theta_at
+from seaway.sim.loop import simulate
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _scenario(name: str, **update):
+    sc = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
+    return sc.model_copy(update=update) if update else sc
+
+
+def _closed_loop(sc, compare=None, keep_vertices=False):
+    r = build_run(sc)
+    env = sc.environment
+    dg = SetMembershipDiagnoser(r.model, sc.dt, env.disturbance.bound, env.noise.bound,
+                                SetMembershipSettings(phi=sc.diagnosis.phi),
+                                plant_substeps=env.plant_substeps, compare=compare,
+                                truth=lambda t: theta_at(r.config.faults, t),
+                                keep_vertices=keep_vertices)
+    res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, r.controller, r.config, dg)
+    return r, dg, res
+
+
+def bench_timing(duration: float) -> dict:
+    sc = _scenario("straight_fault_right", duration=duration)
+    r, _, res = _closed_loop(sc)
+    env = sc.environment
+    out = {}
+    for phi in (0, 1, 2):
+        dg = SetMembershipDiagnoser(r.model, sc.dt, env.disturbance.bound, env.noise.bound,
+                                    SetMembershipSettings(phi=phi),
+                                    plant_substeps=env.plant_substeps, keep_vertices=False)
+        for k in range(1, len(res.t)):
+            dg.update(res.t[k], res.u[k - 1], res.y[k - 1], res.y[k])
+        ms = np.array(dg.main.update_ms)
+        out[f"phi{phi}"] = {"median_ms": round(float(np.median(ms)), 3),
+                            "p95_ms": round(float(np.percentile(ms, 95)), 3),
+                            "max_ms": round(float(ms.max()), 3),
+                            "directions": int(len(dg.main.fdi.E)),
+                            "median_facets": float(np.median(
+                                [rec.n_facets for rec in dg.records])),
+                            "median_vertices": float(np.median(
+                                [rec.n_vertices for rec in dg.records]))}
+        print(f"phi = {phi}: |E| = {len(dg.main.fdi.E):5d}, update median "
+              f"{out[f'phi{phi}']['median_ms']:.2f} ms, p95 {out[f'phi{phi}']['p95_ms']:.2f} ms")
+    return out
+
+
+def bench_widths(duration: float) -> dict:
+    sc = _scenario("sinusoid_healthy", duration=duration)
+    r, dg, res = _closed_loop(sc)
+    slabs = dg.main.slabs
+    nb = slabs.n_bar
+    w = {"natural": [], "centered": [], "tight": [], "residual_interval": []}
+    for k in range(1, len(res.t), 5):
+        y = res.y[k - 1]
+        for kind in ("natural", "centered", "tight"):
+            lo, hi = slabs.f_box(y, kind)
+            w[kind].append(hi - lo)
+        lo, hi = slabs.r_box(y, res.u[k - 1])
+        w["residual_interval"].append(hi - lo)
+    out = {k: np.round(np.median(v, axis=0), 6).tolist() for k, v in w.items()}
+    out["input_box"] = np.round(2 * nb, 6).tolist()
+    out["residual_sampled_global"] = np.round(2 * dg.model_error(1, "sampled"), 6).tolist()
+    for k, v in out.items():
+        print(f"width {k:24s} {v}")
+    return out
+
+
+def bench_healthy(seeds: int) -> dict:
+    rows = []
+    for seed in range(seeds):
+        sc = _scenario("sinusoid_healthy", seed=seed)
+        _, dg, _ = _closed_loop(sc, compare={"baseline": {"ignore_noise": True}})
+        main, base = dg.engines
+        rows.append({
+            "seed": seed,
+            "empties": len(main.fdi.episode.detections),
+            "truth_always_in_fps": bool(all(rec.truth_in_fps for rec in main.fdi.records)),
+            "baseline_empties": len(base.fdi.episode.detections),
+            "final_lower": np.round(main.fdi.records[-1].lower, 3).tolist()})
+        print(f"healthy seed {seed:3d}: ours empties {rows[-1]['empties']}, truth inside "
+              f"{rows[-1]['truth_always_in_fps']}, baseline empties {rows[-1]['baseline_empties']}")
+    return {"seeds": seeds,
+            "false_alarm_seeds": sum(r["empties"] > 0 for r in rows),
+            "truth_excluded_seeds": sum(not r["truth_always_in_fps"] for r in rows),
+            "baseline_seeds_with_emptying": sum(r["baseline_empties"] > 0 for r in rows),
+            "baseline_empties_median": float(np.median([r["baseline_empties"] for r in rows])),
+            "runs": rows}
+
+
+def bench_fault(seeds: list[int]) -> dict:
+    rows = []
+    for seed in seeds:
+        sc = _scenario("straight_fault_right", seed=seed)
+        r, dg, res = _closed_loop(sc, compare={"phi0": {"phi": 0}})
+        row: dict = {"seed": seed}
+        for eng in dg.engines:
+            ep = eng.fdi.episode
+            recs = eng.fdi.records
+            t = np.array([rec.t for rec in recs])
+            after = t > (ep.detected_at if ep.detected_at is not None else t[-1])
+            est = np.array([rec.estimate[1] for rec in recs])
+            unreg = np.array([rec.estimate_unreg[1] for rec in recs])
+            tail = t >= t[-1] - 30.0
+            truth_in = [rec.truth_in_fps for rec, a in zip(recs, after, strict=True) if a]
+            row[eng.name] = {
+                "detected_at": ep.detected_at,
+                "isolated_as": None if ep.isolated_index is None else
+                ("left", "right", "bow")[ep.isolated_index],
+                "isolated_at": ep.isolated_at,
+                "final_estimate": np.round(recs[-1].estimate, 4).tolist(),
+                "final_estimate_unreg": np.round(recs[-1].estimate_unreg, 4).tolist(),
+                "final_bounds_r": [round(float(recs[-1].lower[1]), 4),
+                                   round(float(recs[-1].upper[1]), 4)],
+                "truth_in_fps_after_reinit": bool(all(truth_in)) if truth_in else None,
+                "step_change_rms_reg": float(np.sqrt(np.mean(np.diff(est[after]) ** 2)))
+                if after.sum() > 2 else None,
+                "step_change_rms_unreg": float(np.sqrt(np.mean(np.diff(unreg[after]) ** 2)))
+                if after.sum() > 2 else None,
+                "tail_std_reg": float(np.std(est[tail])),
+                "tail_std_unreg": float(np.std(unreg[tail])),
+                "median_update_ms": float(np.median(eng.update_ms))}
+        rows.append(row)
+        print(f"fault seed {seed}: " + "; ".join(
+            f"{k} detected {v['detected_at']}, isolated {v['isolated_as']} at "
+            f"{v['isolated_at']}, est {v['final_estimate']}"
+            for k, v in row.items() if k != "seed"))
+    return {"runs": rows}
+
+
+def main(argv: list[str] | None = None) -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, default=50, help="healthy-case seeds")
+    ap.add_argument("--fault-seeds", type=int, default=5)
+    ap.add_argument("--quick", action="store_true", help="a few seeds, short runs")
+    ap.add_argument("--out", default=str(ROOT / "bench" / "setmembership.json"))
+    args = ap.parse_args(argv)
+    seeds = 3 if args.quick else args.seeds
+    t0 = time.perf_counter()
+    print("## set-membership diagnosis (chapter 5)")
+    result = {"machine": f"{platform.machine()} {platform.processor()}",
+              "python": platform.python_version(),
+              "timing": bench_timing(30.0 if args.quick else 60.0),
+              "widths": bench_widths(20.0),
+              "healthy": bench_healthy(seeds),
+              "fault": bench_fault(list(range(1 if args.quick else args.fault_seeds)))}
+    result["wall_s"] = round(time.perf_counter() - t0, 1)
+    out = Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=2) + "\n")
+    print(f"wrote {out} ({result['wall_s']} s)")
+
+
+if __name__ == "__main__":
+    main()
