@@ -84,9 +84,10 @@ def _run(args: argparse.Namespace) -> int:
         from seaway.viz.plots import plot_run
 
         written += [p.name for p in plot_run(result, out)]
-        from seaway.viz.setmembership import plot_diagnosis  # [] for other diagnosers
+        from seaway.viz import active_fdi, setmembership  # each: [] for other diagnosers
 
-        written += [p.name for p in plot_diagnosis(run.diagnoser, result, out)]
+        for mod in (active_fdi, setmembership):
+            written += [p.name for p in mod.plot_diagnosis(run.diagnoser, result, out)]
     if args.animate:
         from seaway.viz.animate import animate_run
 

@@ -188,7 +188,7 @@ def build_controller(sc: Scenario, model: VesselModel, path: RefPath) -> Control
         weights=MPCCWeights(**pl.weights.model_dump()),
         roles=RoleSettings(**pl.roles.model_dump()),
         constraints=ConstraintSettings(**pl.constraints.model_dump()),
-        backend=pl.backend)
+        backend=pl.backend, honour_reconfigure=pl.honour_reconfigure)
     return MPCCPlanner(model, path, sc.ego.reference_speed, sc.dt, settings)
 
 
@@ -197,6 +197,14 @@ def build_diagnoser(sc: Scenario, model: VesselModel) -> Diagnoser:
     dg = sc.diagnosis
     if dg.type == "none":
         return NoDiagnosis()
+    if dg.type == "active":
+        from seaway.diagnosis.active import ActiveDiagnoser, ActiveFDISettings
+
+        env = sc.environment
+        return ActiveDiagnoser(
+            model, sc.dt, np.array(env.noise.bound), np.array(env.disturbance.bound),
+            env.disturbance.enters, env.plant_substeps,
+            ActiveFDISettings(**dg.model_dump(exclude={"type"})))
     from seaway.diagnosis.setmembership.diagnoser import (
         SetMembershipDiagnoser,
         SetMembershipSettings,

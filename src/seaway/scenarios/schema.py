@@ -14,6 +14,7 @@ from pydantic import BaseModel, ConfigDict, Field, StrictBool, create_model, mod
 from seaway.colregs.constraints import ConstraintSettings
 from seaway.colregs.encounter import RoleSettings
 from seaway.control.los import LOSSettings
+from seaway.diagnosis.active.settings import ActiveFDISettings
 from seaway.diagnosis.setmembership.diagnoser import SetMembershipSettings
 from seaway.planning.problem import MPCCWeights, ProblemSize
 
@@ -177,6 +178,8 @@ class MPCCPlannerSpec(_Strict):
     weights: MPCCWeightsSpec = MPCCWeightsSpec()          # type: ignore[valid-type]
     roles: RolesSpec = RolesSpec()                        # type: ignore[valid-type]
     constraints: ConstraintsSpec = ConstraintsSpec()      # type: ignore[valid-type]
+    # chapter 4: follow a diagnoser's azimuth requests through the cost (4.22)
+    honour_reconfigure: bool = True
 
 
 PlannerSpec = Annotated[LOSPlanner | MPCCPlannerSpec,  # type: ignore[valid-type]
@@ -226,8 +229,27 @@ class SetMembershipSpec(_Strict):
         return self
 
 
-# chapter 4's `active` diagnoser joins this union (discriminated on `type`)
-DiagnosisSpec = Annotated[NoDiagnosisSpec | SetMembershipSpec, Field(discriminator="type")]
+ActiveDiagnosisSpec = _spec(
+    "ActiveDiagnosisSpec", ActiveFDISettings,
+    "Chapter 4: active fault detection and isolation (observer residuals, adaptive "
+    "thresholds, isolation by steering an azimuth to its nulling angle). The noise and "
+    "disturbance bounds are the environment's.",
+    {"gain_margin": Annotated[float, Field(gt=1.0, allow_inf_nan=False)],
+     "observer_step": Literal["rk4", "split"],
+     "substeps": Annotated[int, Field(ge=1, le=8)],
+     "sampled_bound_safety": Annotated[float, Field(ge=1.0, allow_inf_nan=False)],
+     "envelope_surge_min_m_s": Annotated[float, Field(allow_inf_nan=False)],
+     "lipschitz_splits": Annotated[int, Field(ge=1, le=16)],
+     "null_azimuth": Literal["left", "right"],
+     "decision_window_s": PositiveFloat, "alpha_tolerance_rad": PositiveFloat,
+     "settle_s": PositiveFloat, "isolation_window_s": PositiveFloat,
+     "confirm_timeout_s": PositiveFloat, "reconfigure_timeout_s": PositiveFloat,
+     "envelope_surge_max_m_s": PositiveFloat, "envelope_sway_max_m_s": PositiveFloat,
+     "envelope_yaw_rate_max_rad_s": PositiveFloat},
+    type=(Literal["active"], ...))
+
+DiagnosisSpec = Annotated[NoDiagnosisSpec | SetMembershipSpec | ActiveDiagnosisSpec,
+                          Field(discriminator="type")]
 
 
 class Scenario(_Strict):

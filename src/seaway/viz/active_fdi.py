@@ -18,6 +18,7 @@ carry the flags themselves (the loop copies ``Health.flags`` into ``result.logs`
 from __future__ import annotations
 
 from collections.abc import Mapping
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -26,6 +27,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Polygon
 
 from seaway.viz.plots import (
+    DPI,
     EGO_COLOR,
     FAULT_COLOR,
     chart_xy,
@@ -43,7 +45,8 @@ UNITS = {"x": "m", "y": "m", "psi": "rad", "u": "m/s", "v": "m/s", "r": "rad/s"}
 DETECT_COLOR = "tab:orange"
 ISOLATE_COLOR = "tab:green"
 
-__all__ = ["arr_figure", "diagnosis_series", "thrust_figure", "trajectory_events_figure"]
+__all__ = ["arr_figure", "diagnosis_series", "plot_diagnosis", "thrust_figure",
+           "trajectory_events_figure"]
 
 
 def _figure(size: tuple[float, float]) -> Figure:
@@ -195,3 +198,20 @@ def trajectory_events_figure(result: RunResult, events: Mapping[str, Any] | None
                                  fc=color, ec=ship_color(result, ship), lw=1.0, alpha=0.5,
                                  zorder=6))
     return fig
+
+
+def plot_diagnosis(diagnoser: Any, result: RunResult, out: Path) -> list[Path]:
+    """Write the active-FDI figures (4.3-4.7) of a run; [] for other diagnosers."""
+    from seaway.diagnosis.active import ActiveDiagnoser
+
+    if not isinstance(diagnoser, ActiveDiagnoser) or len(diagnoser.history["t"]) == 0:
+        return []
+    out = Path(out)
+    figs = {"fdi_residuals.png": arr_figure(result, diagnoser.history, diagnoser.events),
+            "fdi_thrust.png": thrust_figure(result, diagnoser.history, diagnoser.events),
+            "fdi_trajectory.png": trajectory_events_figure(result, diagnoser.events)}
+    written = []
+    for name, fig in figs.items():
+        fig.savefig(out / name, dpi=DPI)
+        written.append(out / name)
+    return written
