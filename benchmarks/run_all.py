@@ -85,6 +85,10 @@ def main() -> None:
     import setmembership  # chapter 5: per-update times, healthy seeds, fault case
 
     setmembership.main(["--quick"] if args.quick else [])
+    print()
+    import active_fdi  # chapter 4: fault matrix and healthy campaign
+
+    active_fdi.main(["--quick"] if args.quick else [])
 
 
 if __name__ == "__main__":
