@@ -2,6 +2,8 @@
 
     seaway run SCENARIO.yaml --out DIR [--animate] [--no-plots]
     seaway validate SCENARIO.yaml [...]
+    seaway campaign SPEC.yaml --out DIR [--jobs N] [--scheduler ADDRESS]
+    seaway report DIR
 
 Exit codes: 0 for a completed run (a collision is a result, not an error),
 2 for bad input, with one line on stderr naming the file and the field.
@@ -39,6 +41,19 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--quiet", action="store_true", help="no progress bar, no report line")
     v = sub.add_parser("validate", help="check scenario files without running them")
     v.add_argument("scenarios", nargs="+")
+    c = sub.add_parser("campaign", help="run a campaign spec (scenario sets x planners x "
+                       "diagnosers x seeds) into Parquet results")
+    c.add_argument("spec", help="campaign spec YAML file (docs/campaigns.md)")
+    c.add_argument("--out", required=True, help="results folder (created; reused to resume)")
+    c.add_argument("--jobs", type=int, default=None,
+                   help="local worker processes (default: CPU count; 1 runs in this process)")
+    c.add_argument("--scheduler", default=None,
+                   help="run on a Dask distributed scheduler at this address instead")
+    c.add_argument("--retry-errors", action="store_true",
+                   help="also rerun runs whose earlier attempt recorded an error")
+    c.add_argument("--quiet", action="store_true", help="no progress bar")
+    rp = sub.add_parser("report", help="write a Markdown and HTML report of campaign results")
+    rp.add_argument("folder", help="results folder written by `seaway campaign`")
     return p
 
 
@@ -101,6 +116,56 @@ def _run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _campaign(args: argparse.Namespace) -> int:
+    import os
+
+    from seaway.campaign import SpecError, run_campaign
+    from seaway.campaign.runner import SchedulerError
+
+    jobs = args.jobs if args.jobs is not None else (os.cpu_count() or 1)
+    if jobs < 1:
+        print(f"{args.spec}: --jobs must be at least 1", file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        print(f"{args.spec}: --out {out} exists and is not a folder", file=sys.stderr)
+        return 2
+    try:
+        res = run_campaign(args.spec, out, jobs=jobs, scheduler=args.scheduler,
+                           progress=not args.quiet and sys.stderr.isatty(),
+                           retry_errors=args.retry_errors)
+    except SpecError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    except SchedulerError as exc:
+        print(f"{args.spec}: --scheduler: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        from seaway.campaign.store import ResultStore
+
+        kept = len(ResultStore(out).done())
+        print(f"interrupted: {kept} finished runs kept in {out}; run the same command to "
+              "resume", file=sys.stderr)
+        return 130
+    print(f"{res.total} runs: {res.executed} run now, {res.skipped} already done, "
+          f"{res.errors} with an error; {res.wall_s:.1f} s. Results in {res.runs_path} and "
+          f"{res.ships_path}; `seaway report {out}` writes the report.")
+    return 0
+
+
+def _report(args: argparse.Namespace) -> int:
+    from seaway.campaign.report import headline, load_results, write_report
+
+    try:
+        md, page = write_report(args.folder)
+    except FileNotFoundError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    print("\n".join(headline(*load_results(args.folder))))
+    print(f"wrote {md} and {page} (figures in {md.parent / 'figures'})")
+    return 0
+
+
 def _validate(args: argparse.Namespace) -> int:
     bad = 0
     for f in args.scenarios:
@@ -120,6 +185,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "run":
             return _run(args)
+        if args.command in ("campaign", "report"):
+            return _campaign(args) if args.command == "campaign" else _report(args)
         return _validate(args)
     except ScenarioError as exc:
         print(str(exc), file=sys.stderr)

@@ -6,10 +6,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from seaway.vessel.intervals import restore_rounding
 from seaway.diagnosis.setmembership.decision import SetMembershipFDI
 from seaway.diagnosis.setmembership.diagnoser import SetMembershipDiagnoser
 from seaway.diagnosis.setmembership.estimate import EstimateSettings
+from seaway.vessel.intervals import restore_rounding
 
 D_BAR = np.array([0.02, 0.03, 0.003, 0.02, 0.03, 0.01])
 N_BAR = np.array([0.01, 0.01, 0.001, 0.007, 0.005, 0.012])
