@@ -52,7 +52,7 @@ class ConstraintSettings:
     # still closing (t_cpa > 0), never asked to grow faster than floor_rate_deg_s from
     # the present heading. Rule 17 (c) (EM): the heading may not drop more than
     # port_tolerance_deg below the heading at EM entry while the ship is on the port
-    # side, for as long as the EM role lasts.
+    # side and closing.
     heading_floors: bool = True
     apparent_heading_deg: float = 12.0
     apparent_ramp_s: float = 5.0

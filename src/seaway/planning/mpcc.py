@@ -63,7 +63,7 @@ def _shift(Z: np.ndarray, U: np.ndarray, frac: float) -> tuple[np.ndarray, np.nd
     return Zs, U[ui].copy()
 
 
-FLOOR_SCALE = 20.0     # m/rad: one degree of heading floor ~ 0.35 m of half-space
+FLOOR_SCALE = 5.0      # m/rad: one degree of heading floor ~ 0.09 m of half-space
 
 
 def _column_name(ships: tuple, hs: Halfspaces, c: int) -> str:
@@ -139,8 +139,8 @@ class MPCCPlanner:
             role = self.roles.get(sh.name, Role.STAND_ON)
             if sh.name not in self._entry or role is Role.STAND_ON:
                 continue
-            if role is Role.GIVE_WAY and encounter(y, sh).t_cpa <= 0.0:
-                continue                    # GW: released once the ship no longer closes
+            if encounter(y, sh).t_cpa <= 0.0:
+                continue                    # released once the ship no longer closes
             psi_e, t_e = self._entry[sh.name]
             psi_e += 2 * math.pi * round((y[2] - psi_e) / (2 * math.pi))
             floor = np.maximum(floor, heading_floor(Zs[:, :2], Zs[:, 2], sh, self.prob.size.dk_s,
@@ -200,6 +200,7 @@ class MPCCPlanner:
         if floor is not None and len(cols) < m:     # one slot: -c psi_k <= -c floor_k
             # c = FLOOR_SCALE m/rad: the same hard constraint, but in the relaxed QP's exact
             # L1 penalty one degree below the floor weighs like c pi / 180 m of a half-space
+            # (20 m/rad made HPIPM fail on relaxed QPs in crowds: docs/planner.md)
             c, ok = FLOOR_SCALE, np.isfinite(floor)
             A = np.zeros((self.prob.N, 1, 3))
             A[ok, 0, 2] = -c
