@@ -162,9 +162,17 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--quick", action="store_true", help="fewer ship counts, shorter runs")
     ap.add_argument("--out", default=str(ROOT / "bench" / "planner.json"))
     ap.add_argument("--tables", action="store_true", help="print the tables of --out and stop")
+    ap.add_argument("--outcomes-only", action="store_true",
+                    help="rerun the five scenarios only, keeping the timing of --out")
     args = ap.parse_args(argv)
     if args.tables:
         print(tables(args.out))
+        return
+    if args.outcomes_only:
+        old = json.loads(Path(args.out).read_text())
+        old["outcomes"] = outcomes(("rti", "ipopt"))
+        Path(args.out).write_text(json.dumps(old, indent=1) + "\n")
+        print(f"wrote {args.out}")
         return
     backends = ("rti", "ipopt")
     counts = (0, 1, 2, 10) if args.quick else (0, 1, 2, 4, 6, 10, 20)

@@ -7,7 +7,7 @@
 # takes long at 0.5 m/s relative speed) put it a few seconds behind that schedule,
 # and its emergency for OV6 costs more, so the two non-compliant ships are placed on
 # collision courses with where the MPCC planner's ASV is then (x = 100 m at
-# t = 103 s, x = 128 m at t = 146 s; measured with the heading floors on). The LOS
+# t = 103 s, x = 128 m at t = 141.7 s; measured with the heading floors on). The LOS
 # baseline, which does not slow down, meets them at other times and may pass them
 # far off.
 schema_version: 1
@@ -42,8 +42,8 @@ obstacles:
     start: {x: 260.0, y: 0.0, psi_deg: 180.0}
     speed: 1.0
     behaviour: {type: constant_velocity}
-  - name: OV5            # from port, non-compliant; crosses x = 128 m at t = 146 s
-    start: {x: 128.0, y: -131.4, psi_deg: 90.0}
+  - name: OV5            # from port, non-compliant; crosses x = 128 m at t = 141.7 s
+    start: {x: 128.0, y: -127.5, psi_deg: 90.0}
     speed: 0.9
     behaviour: {type: non_compliant}
 faults: []

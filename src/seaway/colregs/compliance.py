@@ -35,9 +35,9 @@ threshold):
 - overtaking_passing_distance: the smallest hull-to-hull distance during the
   episode is >= the side margin the constraints are built with, rho_sb = w^i
   (table 3.2).
-- emergency_no_port_turn: over the EM rows with the other ship on the ASV's port
-  side (bearing < 0), the heading change to port from the heading at EM entry
-  stays <= ``port_tolerance_deg`` (Rule 17 (c)).
+- emergency_no_port_turn: over the EM rows up to the closest approach with the other
+  ship on the ASV's port side (bearing < 0), the heading change to port from the
+  heading at EM entry stays <= ``port_tolerance_deg`` (Rule 17 (c)).
 - stand_on_course / stand_on_speed: over a stand-on duty, leaving out the rows in
   which the ASV holds GW or EM towards another ship, heading and speed over ground
   stay within ``stand_on_heading_deg`` / ``stand_on_speed_mps`` of their values at
@@ -384,16 +384,19 @@ def _emergency(ctx: _Ctx, name: str, ep: Episode) -> Check:
     cfg, res = ctx.cfg, ctx.res
     fwd, stbd = _body(res, name)
     a, b = ep.start, ep.stop
-    rows = [k for k in range(a, b) if math.atan2(stbd[k], fwd[k]) < 0.0]
+    d = np.hypot(*(res.ships[name][a:b, :2] - res.x[a:b, :2]).T)
+    kc = a + int(np.argmin(d))          # closest approach: the avoiding action ends there
+    rows = [k for k in range(a, kc + 1) if math.atan2(stbd[k], fwd[k]) < 0.0]
     if not rows:
         return Check(True, 0.0, cfg.port_tolerance_deg,
-                     f"ship never on the port side while EM t={ep.t_start:.2f}-{ep.t_end:.2f}s",
-                     "<=")
+                     f"ship never on the port side while EM t={ep.t_start:.2f}s until the "
+                     f"closest approach t={res.t[kc]:.2f}s", "<=")
     dpsi = np.degrees(ctx.psi[rows] - ctx.psi[a])
     port = max(0.0, -float(dpsi.min()))
     return Check(port <= cfg.port_tolerance_deg, port, cfg.port_tolerance_deg,
                  f"largest port heading change {port:.1f} deg over {len(rows)} EM row(s) with "
-                 f"the ship on the port side, t={ep.t_start:.2f}-{ep.t_end:.2f}s", "<=")
+                 f"the ship on the port side, t={ep.t_start:.2f}s until the closest approach "
+                 f"t={res.t[kc]:.2f}s", "<=")
 
 
 def _stand_on(ctx: _Ctx, name: str, ep: Episode) -> tuple[Check, Check]:
