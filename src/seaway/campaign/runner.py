@@ -23,7 +23,7 @@ from tqdm import tqdm
 from seaway import __version__
 from seaway.campaign.execute import error_result, execute_run
 from seaway.campaign.spec import CampaignSpec, canonical, expand, load_spec
-from seaway.campaign.store import ResultStore
+from seaway.campaign.store import RUNS_FILE, SHIPS_FILE, ResultStore
 
 log = logging.getLogger(__name__)
 
@@ -45,11 +45,11 @@ class CampaignOutcome:
 
     @property
     def runs_path(self) -> Path:
-        return self.out / "runs.parquet"
+        return self.out / RUNS_FILE
 
     @property
     def ships_path(self) -> Path:
-        return self.out / "ships.parquet"
+        return self.out / SHIPS_FILE
 
 
 def _local(runs: list[dict[str, Any]], jobs: int) -> Iterator[dict[str, Any]]:

@@ -17,6 +17,9 @@ from typing import Any
 import pyarrow as pa
 import pyarrow.parquet as pq
 
+RUNS_FILE = "runs.parquet"      # one row per run
+SHIPS_FILE = "ships.parquet"    # one row per run and ship
+
 # columns whose values depend on the machine and the moment, not on the run
 TIMING_COLUMNS = ("wall_time_s", "realtime_factor", "worker_wall_s", "traceback")
 TIMING_PREFIXES = ("solve_time_ms.", "step_time_ms.")
@@ -89,11 +92,11 @@ class ResultStore:
 
     @property
     def runs_path(self) -> Path:
-        return self.out / "runs.parquet"
+        return self.out / RUNS_FILE
 
     @property
     def ships_path(self) -> Path:
-        return self.out / "ships.parquet"
+        return self.out / SHIPS_FILE
 
     def _part_files(self, kind: str) -> list[Path]:
         return sorted(self.parts.glob(f"{kind}-*.parquet")) if self.parts.exists() else []
