@@ -6,6 +6,7 @@ names its source. Units are SI; angles in radians.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass, fields, replace
 from importlib import resources
@@ -130,23 +131,35 @@ def load_vessel(name_or_path: str | Path = "cybership2",
     when given. Every problem is raised as a one-line ``ValueError``.
     """
     if str(name_or_path) in BUILTIN_VESSELS:
-        data = resources.files("seaway.vessel").joinpath(_DATA)
-        text = data.joinpath(f"{name_or_path}.yaml").read_text()
-        origin = f"built-in vessel '{name_or_path}'"
-    else:
-        path = Path(name_or_path)
-        if base_dir is not None and not path.is_absolute():
-            path = Path(base_dir) / path
-        try:
-            if not path.is_file() or path.stat().st_size > 1_000_000:
-                raise OSError("not a regular file of at most 1 MB")
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            reason = "not found" if isinstance(exc, FileNotFoundError) else "cannot be read"
-            raise ValueError(
-                f"vessel '{str(name_or_path)[:80]}' is neither a built-in "
-                f"({', '.join(BUILTIN_VESSELS)}) nor a readable file ({reason})") from None
-        origin = str(path)
+        return _builtin(str(name_or_path))
+    return _parse(*_read_file(name_or_path, base_dir))
+
+
+@functools.cache
+def _builtin(name: str) -> VesselParams:
+    """A built-in vessel, parsed once per process (campaigns load it per run)."""
+    data = resources.files("seaway.vessel").joinpath(_DATA)
+    return _parse(data.joinpath(f"{name}.yaml").read_text(), f"built-in vessel '{name}'")
+
+
+def _read_file(name_or_path: str | Path, base_dir: str | Path | None) -> tuple[str, str]:
+    """(text, origin) of a vessel file; a relative path is taken from ``base_dir``."""
+    path = Path(name_or_path)
+    if base_dir is not None and not path.is_absolute():
+        path = Path(base_dir) / path
+    try:
+        if not path.is_file() or path.stat().st_size > 1_000_000:
+            raise OSError("not a regular file of at most 1 MB")
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        reason = "not found" if isinstance(exc, FileNotFoundError) else "cannot be read"
+        raise ValueError(
+            f"vessel '{str(name_or_path)[:80]}' is neither a built-in "
+            f"({', '.join(BUILTIN_VESSELS)}) nor a readable file ({reason})") from None
+    return text, str(path)
+
+
+def _parse(text: str, origin: str) -> VesselParams:
     try:
         raw = yaml.safe_load(text)
     except yaml.YAMLError as exc:
