@@ -163,6 +163,8 @@ def sinusoid_path(start: tuple[float, float], heading: float, length: float,
     """p(q) = start + q t + A sin(2 pi q / lambda) n, q in [0, length] along ``heading``."""
     if length <= 0 or wavelength <= 0:
         raise ValueError("a sinusoid path needs positive length and wavelength")
+    if length < ds:
+        raise ValueError(f"a sinusoid path must be at least {ds:g} m long (got {length:g} m)")
     # arc length <= length * sqrt(1 + (2 pi A / lambda)^2)
     bound = length * math.hypot(1.0, 2 * math.pi * amplitude / wavelength)
     if not math.isfinite(bound) or bound > MAX_LENGTH_M:

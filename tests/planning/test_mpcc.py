@@ -158,3 +158,30 @@ def test_hpipm_binding_matches_casadi_conic(model):
         assert out.status == "ok"
         plans[direct] = out.extras["plan_xy"]
     np.testing.assert_allclose(plans[True], plans[False], atol=1e-6)
+
+
+def test_rti_iterates_more_only_when_a_constraint_changes_the_plan(model):
+    """One RTI iteration lags the converged plan when a ship's constraint appears; the
+    extra iterations (rti_iterations, rti_step_tol) close most of that gap, and a step
+    that changes nothing stays at one iteration."""
+    path = waypoint_path([[0, 0], [100, 0]])
+    y0 = [0, 0, 0, 1.0, 0, 0]
+    ship = ObstacleState("OV", 16.0, 0.3, math.pi, 1.0, 1.25, 0.29)     # head-on
+    plans, iters = {}, {}
+    for name, n_it, tol in (("one", 1, 0.02), ("few", 3, 0.02), ("conv", 60, 1e-9)):
+        pl = MPCCPlanner(model, path, 1.0, 0.25, MPCCSettings(
+            size=ProblemSize(horizon=41, max_ships=2), backend="rti",
+            rti_iterations=n_it, rti_step_tol=tol))
+        first = pl.step(_obs(0.0, y0))                       # converged cold start
+        assert first.status == "ok"
+        quiet = pl.step(_obs(0.25, [0.25, 0, 0, 1.0, 0, 0]))  # nothing changed
+        out = pl.step(_obs(0.5, [0.5, 0, 0, 1.0, 0, 0], [ship]))
+        assert out.status == "ok"
+        plans[name], iters[name] = out.extras["plan_xy"], (quiet.log["iterations"],
+                                                           out.log["iterations"])
+    assert iters["few"][0] == 1                 # the plan hardly moved: one iteration
+    assert iters["one"][1] == 1 and iters["few"][1] > 1
+    err_one = np.abs(plans["one"] - plans["conv"]).max()
+    err_few = np.abs(plans["few"] - plans["conv"]).max()
+    assert err_one > 0.02                       # the lag is real (m) ...
+    assert err_few < 0.5 * err_one              # ... and the extra iterations halve it

@@ -36,18 +36,23 @@ class MPCCSettings:
     constraints: ConstraintSettings = field(default_factory=ConstraintSettings)
     backend: str = "ipopt"
     first_solve_iterations: int = 300
+    # real-time backend: SQP iterations per step at most, and the pose step (m, rad)
+    # below which one iteration is enough (planning/rti.py)
+    rti_iterations: int = 3
+    rti_step_tol: float = 0.02
     # chapter 4, Algorithm 2: steer an azimuth to the angle a diagnoser asks for
     # (Health.reconfigure) by switching the cost (4.22); False ignores such requests
     honour_reconfigure: bool = True
 
 
-def make_backend(name: str, prob: MPCCProblem) -> Backend:
+def make_backend(name: str, prob: MPCCProblem, settings: MPCCSettings | None = None) -> Backend:
+    cfg = settings or MPCCSettings()
     if name == "ipopt":
         return IpoptBackend(prob)
     if name == "rti":
         from seaway.planning.rti import RTIBackend
 
-        return RTIBackend(prob)
+        return RTIBackend(prob, iterations=cfg.rti_iterations, step_tol=cfg.rti_step_tol)
     raise ValueError(f"unknown MPCC backend '{name}' (ipopt, rti)")
 
 
@@ -79,7 +84,7 @@ class MPCCPlanner:
         self.model, self.path, self.u_ref, self.dt = model, path, reference_speed, dt_s
         self.cfg = settings or MPCCSettings()
         self.prob = MPCCProblem(model, self.cfg.size, self.cfg.weights)
-        self.backend = make_backend(self.cfg.backend, self.prob)
+        self.backend = make_backend(self.cfg.backend, self.prob, self.cfg)
         self.rho = model.params.radius_m
         self.roles: dict[str, Role] = {}
         self._role_start: dict[str, np.ndarray] = {}

@@ -14,7 +14,12 @@ solution) and solves a single structured QP:
 - a full step, the QP's multipliers becoming the new ones.
 
 The first solve runs full SQP iterations until the step is small (a cold RTI
-step is far from the optimum).
+step is far from the optimum). Later solves run one iteration, and a few more
+(``iterations`` in all) only while an iteration still moves the planned poses
+by more than ``step_tol`` (metres in x, y; radians in psi): that happens when a
+ship's constraint appears or is released, where a single iteration lags the
+converged plan by about half a second. The cap is an iteration count, not a
+time budget, so that runs stay reproducible on any machine.
 """
 
 from __future__ import annotations
@@ -139,8 +144,9 @@ class RTIBackend:
     def __init__(self, prob: MPCCProblem, eps: float = 1e-4, first_iterations: int = 15,
                  first_tol: float = 1e-6, use_direct: bool = True,
                  soft_l1: float = 0.0, soft_l2: float = 0.0, relax_l1: float = 3e3,
-                 relax_l2: float = 300.0) -> None:
+                 relax_l2: float = 300.0, iterations: int = 3, step_tol: float = 0.02) -> None:
         self.prob, self.eps = prob, eps
+        self.iterations, self.step_tol = iterations, step_tol
         self.soft_l1, self.soft_l2 = soft_l1, soft_l2
         self.relax_l1, self.relax_l2 = relax_l1, relax_l2
         self.max_slack = 0.0
@@ -303,6 +309,14 @@ class RTIBackend:
         dw = np.concatenate([np.hstack([qp.x[:N], qp.u]).reshape(-1), qp.x[N]])
         return dw, self._pi_sign * qp.pi.reshape(-1), np.zeros((N, mq))
 
+    def _step_size(self, dw: np.ndarray, cold: bool) -> float:
+        """Convergence measure: the whole step when cold, else how far the planned poses
+        (x, y in m, psi in rad) moved, the part that decides clearance and path error."""
+        if cold:
+            return float(np.max(np.abs(dw)))
+        body = dw[:self.N * NB].reshape(self.N, NB)[:, :NA]
+        return float(max(np.max(np.abs(body)), np.max(np.abs(dw[self.N * NB:][:NA]))))
+
     def solve(self, p: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
               warm: WarmStart) -> PlanResult:
         prob = self.prob
@@ -311,7 +325,8 @@ class RTIBackend:
         lam_g = warm.lam_g if warm.lam_g is not None else np.zeros(prob.n_dyn + prob.n_hs)
         lam_dyn = lam_g[:prob.n_dyn]
         cold = self._first or warm.lam_g is None or self._failed_last
-        iters = self.first_iterations if cold else 1
+        iters = self.first_iterations if cold else self.iterations
+        tol = self.first_tol if cold else self.step_tol
         self.relaxed = False
         hs = p[prob.p_slices["hs"]].reshape(self.N, self.m, HS)
         n_active = int(np.count_nonzero(np.any(hs[:, :, :NA] != 0.0, axis=(0, 2))))
@@ -330,7 +345,7 @@ class RTIBackend:
             w = w + dw
             lam_dyn = lam_g[:prob.n_dyn]
             status = SolveStatus.OK
-            if iters > 1 and float(np.max(np.abs(dw))) < self.first_tol:
+            if iters > 1 and self._step_size(dw, cold) < tol:
                 break
         self._first = self._first and status is not SolveStatus.OK
         self._failed_last = status is not SolveStatus.OK

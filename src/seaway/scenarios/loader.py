@@ -188,7 +188,8 @@ def build_controller(sc: Scenario, model: VesselModel, path: RefPath) -> Control
         weights=MPCCWeights(**pl.weights.model_dump()),
         roles=RoleSettings(**pl.roles.model_dump()),
         constraints=ConstraintSettings(**pl.constraints.model_dump()),
-        backend=pl.backend, honour_reconfigure=pl.honour_reconfigure)
+        backend=pl.backend, honour_reconfigure=pl.honour_reconfigure,
+        rti_iterations=pl.rti_iterations, rti_step_tol=pl.rti_step_tol)
     return MPCCPlanner(model, path, sc.ego.reference_speed, sc.dt, settings)
 
 

@@ -16,6 +16,7 @@ from seaway.colregs.encounter import RoleSettings
 from seaway.control.los import LOSSettings
 from seaway.diagnosis.active.settings import ActiveFDISettings
 from seaway.diagnosis.setmembership.diagnoser import SetMembershipSettings
+from seaway.planning.mpcc import MPCCSettings
 from seaway.planning.problem import MPCCWeights, ProblemSize
 
 SCHEMA_VERSION = 1
@@ -180,6 +181,11 @@ class MPCCPlannerSpec(_Strict):
     constraints: ConstraintsSpec = ConstraintsSpec()      # type: ignore[valid-type]
     # chapter 4: follow a diagnoser's azimuth requests through the cost (4.22)
     honour_reconfigure: bool = True
+    # real-time backend: at most this many SQP iterations per step, more than one only
+    # while an iteration moves the planned poses by more than rti_step_tol (m, rad)
+    rti_iterations: Annotated[int, Field(ge=1, le=50)] = MPCCSettings.rti_iterations
+    rti_step_tol: Annotated[float, Field(ge=0, le=10, allow_inf_nan=False)] = (
+        MPCCSettings.rti_step_tol)
 
 
 PlannerSpec = Annotated[LOSPlanner | MPCCPlannerSpec,  # type: ignore[valid-type]
