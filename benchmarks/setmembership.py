@@ -8,9 +8,14 @@
    splitting error (online interval vs the sampled global bound), median over a run;
 3. the healthy sinusoid over many seeds: does our FPS ever empty, does it always hold
    theta = (1, 1, 1), and how often does the noise-ignoring prior art empty;
-4. the straight-path fault case (theta_r = 0.2 at 20 s) with phi = 1 and phi = 0:
-   detection and isolation times, the final estimate, and how much the regularized
-   and unregularized estimates vary after re-initialization.
+4. the straight-path fault case (theta_r = 0.2 at 20 s, MPCC planner, dt = 0.25 s)
+   with phi = 1 and phi = 0, seeds 1..--fault-seeds: detection and isolation times,
+   the final estimate, whether the FPS keeps the true value after the
+   re-initialization, and how much the regularized and unregularized estimates vary;
+   once as shipped (the planner keeps the healthy model, adapt_to_estimate: false)
+   and once with the planner planning on the diagnoser's estimate.
+
+    .venv/bin/python benchmarks/setmembership.py --fault-only --fault-seeds 5
 """
 
 from __future__ import annotations
@@ -27,6 +32,7 @@ from seaway.diagnosis.setmembership.diagnoser import SetMembershipDiagnoser, Set
 from seaway.scenarios.loader import build_run, load_scenario
 from seaway.sim.faults import theta_at
 from seaway.sim.loop import simulate
+from seaway.sim.records import summarize
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -34,6 +40,15 @@ ROOT = Path(__file__).resolve().parents[1]
 def _scenario(name: str, **update):
     sc = load_scenario(ROOT / "scenarios" / f"{name}.yaml")
     return sc.model_copy(update=update) if update else sc
+
+
+def _adapting(sc, adapt: bool):
+    """The scenario with the planner planning on the diagnoser's estimate or not
+    (``adapt_to_estimate``; the shipped chapter-5 case does not, as chapter 5 diagnoses
+    passively: an MPCC planning on a low theta_r estimate starves that thruster of
+    excitation, docs/diagnosis.md)."""
+    return sc.model_copy(update={"planner": sc.planner.model_copy(
+        update={"adapt_to_estimate": adapt})})
 
 
 def _closed_loop(sc, compare=None, keep_vertices=False):
@@ -116,44 +131,62 @@ def bench_healthy(seeds: int) -> dict:
             "runs": rows}
 
 
-def bench_fault(seeds: list[int]) -> dict:
+def _variation(est: np.ndarray) -> float | None:
+    return float(np.sqrt(np.mean(np.diff(est) ** 2))) if est.size > 2 else None
+
+
+def bench_fault(seeds: list[int], adapt: bool = False) -> dict:
+    """The fault case per seed: detection (phi = 1 and phi = 0), isolation, the final
+    estimate, whether the FPS holds the true theta after the re-initialization, and the
+    step-to-step variation of the regularized and unregularized estimates of theta_r
+    after it (whole run, and the first 10 s where the data are still sparse)."""
     rows = []
     for seed in seeds:
-        sc = _scenario("straight_fault_right", seed=seed)
+        sc = _adapting(_scenario("straight_fault_right", seed=seed), adapt)
+        fault = sc.faults[0]
+        truth = fault.effectiveness
         r, dg, res = _closed_loop(sc, compare={"phi0": {"phi": 0}})
-        row: dict = {"seed": seed}
+        s = summarize(res)
+        row: dict = {"seed": seed, "fault_time": fault.time, "collided": s["collided"]}
         for eng in dg.engines:
             ep = eng.fdi.episode
             recs = eng.fdi.records
             t = np.array([rec.t for rec in recs])
             after = t > (ep.detected_at if ep.detected_at is not None else t[-1])
+            first = after & (t <= (ep.detected_at or 0.0) + 10.0)
             est = np.array([rec.estimate[1] for rec in recs])
             unreg = np.array([rec.estimate_unreg[1] for rec in recs])
-            tail = t >= t[-1] - 30.0
             truth_in = [rec.truth_in_fps for rec, a in zip(recs, after, strict=True) if a]
             row[eng.name] = {
                 "detected_at": ep.detected_at,
+                "delay_s": None if ep.detected_at is None else
+                round(ep.detected_at - fault.time, 6),
+                "false_alarms": sum(d < fault.time for d in ep.detections),
                 "isolated_as": None if ep.isolated_index is None else
                 ("left", "right", "bow")[ep.isolated_index],
                 "isolated_at": ep.isolated_at,
                 "final_estimate": np.round(recs[-1].estimate, 4).tolist(),
                 "final_estimate_unreg": np.round(recs[-1].estimate_unreg, 4).tolist(),
+                "final_error_r": round(abs(float(est[-1]) - truth), 4),
                 "final_bounds_r": [round(float(recs[-1].lower[1]), 4),
                                    round(float(recs[-1].upper[1]), 4)],
                 "truth_in_fps_after_reinit": bool(all(truth_in)) if truth_in else None,
-                "step_change_rms_reg": float(np.sqrt(np.mean(np.diff(est[after]) ** 2)))
-                if after.sum() > 2 else None,
-                "step_change_rms_unreg": float(np.sqrt(np.mean(np.diff(unreg[after]) ** 2)))
-                if after.sum() > 2 else None,
-                "tail_std_reg": float(np.std(est[tail])),
-                "tail_std_unreg": float(np.std(unreg[tail])),
+                "step_change_rms_reg": _variation(est[after]),
+                "step_change_rms_unreg": _variation(unreg[after]),
+                "first10s_rms_reg": _variation(est[first]),
+                "first10s_rms_unreg": _variation(unreg[first]),
                 "median_update_ms": float(np.median(eng.update_ms))}
         rows.append(row)
-        print(f"fault seed {seed}: " + "; ".join(
-            f"{k} detected {v['detected_at']}, isolated {v['isolated_as']} at "
-            f"{v['isolated_at']}, est {v['final_estimate']}"
-            for k, v in row.items() if k != "seed"))
-    return {"runs": rows}
+        m = row["main"]
+        print(f"fault seed {seed} ({'adaptive' if adapt else 'passive'} planner): detected "
+              f"{m['detected_at']} (phi0 {row['phi0']['detected_at']}), isolated "
+              f"{m['isolated_as']} at {m['isolated_at']}, est_r {m['final_estimate'][1]}, "
+              f"bounds_r {m['final_bounds_r']}, truth in FPS {m['truth_in_fps_after_reinit']}, "
+              f"variation reg/unreg {m['step_change_rms_reg']:.4f}/"
+              f"{m['step_change_rms_unreg']:.4f}, first 10 s {m['first10s_rms_reg']:.4f}/"
+              f"{m['first10s_rms_unreg']:.4f}" if m["detected_at"] is not None else
+              f"fault seed {seed}: not detected")
+    return {"adapt_to_estimate": adapt, "runs": rows}
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -162,7 +195,14 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--fault-seeds", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="a few seeds, short runs")
     ap.add_argument("--out", default=str(ROOT / "bench" / "setmembership.json"))
+    ap.add_argument("--fault-only", action="store_true",
+                    help="only the fault case, adaptive and passive planner (no file)")
     args = ap.parse_args(argv)
+    if args.fault_only:
+        seeds = list(range(1, args.fault_seeds + 1))
+        print(json.dumps({"passive": bench_fault(seeds),
+                          "adaptive": bench_fault(seeds, adapt=True)}, indent=1))
+        return
     seeds = 3 if args.quick else args.seeds
     t0 = time.perf_counter()
     print("## set-membership diagnosis (chapter 5)")
@@ -171,7 +211,9 @@ def main(argv: list[str] | None = None) -> None:
               "timing": bench_timing(30.0 if args.quick else 60.0),
               "widths": bench_widths(20.0),
               "healthy": bench_healthy(seeds),
-              "fault": bench_fault(list(range(1 if args.quick else args.fault_seeds)))}
+              "fault": bench_fault(list(range(1, 2 if args.quick else args.fault_seeds + 1))),
+              "fault_adaptive_planner": bench_fault(
+                  list(range(1, 2 if args.quick else args.fault_seeds + 1)), adapt=True)}
     result["wall_s"] = round(time.perf_counter() - t0, 1)
     out = Path(args.out)
     out.parent.mkdir(parents=True, exist_ok=True)

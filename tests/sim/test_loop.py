@@ -88,11 +88,14 @@ def test_observation_carries_last_input_and_time(model):
 
 
 def _run_file(tmp_path, name, seed=None):
+    # the LOS baseline: the shipped MPCC logs its wall-clock solve times as columns
+    from seaway.scenarios.schema import LOSPlanner
+
     sc = load_scenario(SCEN / "straight_fault_right.yaml")
+    update = {"duration": 30.0, "planner": LOSPlanner(type="los")}
     if seed is not None:
-        sc = sc.model_copy(update={"seed": seed, "duration": 30.0})
-    else:
-        sc = sc.model_copy(update={"duration": 30.0})
+        update["seed"] = seed
+    sc = sc.model_copy(update=update)
     r = build_run(sc)
     res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, r.controller, r.config)
     out = tmp_path / name

@@ -38,11 +38,14 @@ class MPCCSettings:
     first_solve_iterations: int = 300
     # real-time backend: SQP iterations per step at most, and the pose step (m, rad)
     # below which one iteration is enough (planning/rti.py)
-    rti_iterations: int = 3
-    rti_step_tol: float = 0.02
+    rti_iterations: int = 4
+    rti_step_tol: float = 0.005
     # chapter 4, Algorithm 2: steer an azimuth to the angle a diagnoser asks for
     # (Health.reconfigure) by switching the cost (4.22); False ignores such requests
     honour_reconfigure: bool = True
+    # plan with a diagnoser's effectiveness estimate (Health.estimate) as theta; False
+    # keeps the healthy model, as chapter 5 diagnoses without feeding it back
+    adapt_to_estimate: bool = True
 
 
 def make_backend(name: str, prob: MPCCProblem, settings: MPCCSettings | None = None) -> Backend:
@@ -174,7 +177,7 @@ class MPCCPlanner:
         dk, m = self.prob.size.dk_s, self.prob.m
         self._s = self.path.closest(y[:2], self._s)
         z0 = np.concatenate([y, [self._s]])
-        if obs.health.estimate is not None:
+        if self.cfg.adapt_to_estimate and obs.health.estimate is not None:
             self.theta = np.asarray(obs.health.estimate, dtype=float)
 
         # roles (FSM memory passed through) and Rule 8.b flags

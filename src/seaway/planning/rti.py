@@ -144,7 +144,7 @@ class RTIBackend:
     def __init__(self, prob: MPCCProblem, eps: float = 1e-4, first_iterations: int = 15,
                  first_tol: float = 1e-6, use_direct: bool = True,
                  soft_l1: float = 0.0, soft_l2: float = 0.0, relax_l1: float = 3e3,
-                 relax_l2: float = 300.0, iterations: int = 3, step_tol: float = 0.02) -> None:
+                 relax_l2: float = 300.0, iterations: int = 4, step_tol: float = 0.005) -> None:
         self.prob, self.eps = prob, eps
         self.iterations, self.step_tol = iterations, step_tol
         self.soft_l1, self.soft_l2 = soft_l1, soft_l2

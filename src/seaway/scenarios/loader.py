@@ -189,6 +189,7 @@ def build_controller(sc: Scenario, model: VesselModel, path: RefPath) -> Control
         roles=RoleSettings(**pl.roles.model_dump()),
         constraints=ConstraintSettings(**pl.constraints.model_dump()),
         backend=pl.backend, honour_reconfigure=pl.honour_reconfigure,
+        adapt_to_estimate=pl.adapt_to_estimate,
         rti_iterations=pl.rti_iterations, rti_step_tol=pl.rti_step_tol)
     return MPCCPlanner(model, path, sc.ego.reference_speed, sc.dt, settings)
 

@@ -181,6 +181,8 @@ class MPCCPlannerSpec(_Strict):
     constraints: ConstraintsSpec = ConstraintsSpec()      # type: ignore[valid-type]
     # chapter 4: follow a diagnoser's azimuth requests through the cost (4.22)
     honour_reconfigure: bool = True
+    # plan with the diagnoser's effectiveness estimate; false keeps the healthy model
+    adapt_to_estimate: bool = MPCCSettings.adapt_to_estimate
     # real-time backend: at most this many SQP iterations per step, more than one only
     # while an iteration moves the planned poses by more than rti_step_tol (m, rad)
     rti_iterations: Annotated[int, Field(ge=1, le=50)] = MPCCSettings.rti_iterations

@@ -84,6 +84,14 @@ def test_true_theta_is_in_every_slab(diag, plant, model, x, u, theta, d, n0, n1)
     for eng in diag.engines[:1]:
         slab = eng.slabs.ups(uu, y0, y1)
         assert slab.contains(th, 1e-12), (slab.lower, slab.upper, slab.G @ th)
+        # the remainder enclosed over any theta box B that holds theta (the FPS box)
+        box = (np.clip(th - 0.1 * (1 + d[:3]), 0, 1), np.clip(th + 0.1 * (1 + n0[:3]), 0, 1))
+        slab_b = eng.slabs.ups(uu, y0, y1, box)
+        assert slab_b.contains(th, 1e-12), (slab_b.lower, slab_b.upper, slab_b.G @ th)
+        # the observation xi of (5.22) matches G theta up to the uncertainty
+        xi = eng.slabs.innovation(y0, y1, uu, box)
+        half = 0.5 * (slab_b.upper - slab_b.lower)
+        assert np.all(np.abs(xi - slab_b.G @ th) <= 2 * half + 1e-9)
     # the enclosures used are the intersection of the natural and centred forms
     (lo, hi) = diag.main.slabs.f_box(y0)
     fx = model.fast(diag.main.slabs.interval.fun)(x)

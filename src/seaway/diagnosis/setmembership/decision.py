@@ -23,6 +23,7 @@ episode (new t_D, the reference projections kept from the first one).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -115,8 +116,13 @@ class SetMembershipFDI:
 
     # -- one step ------------------------------------------------------------------
     def step(self, t: float, slab: Slab, xi: np.ndarray,
-             truth: np.ndarray | None = None) -> StepRecord:
-        """Algorithm 5 for one measurement; ``xi`` = y_t - f(y_{t-1}) for (5.22)."""
+             truth: np.ndarray | None = None,
+             remeasure: Callable[[], tuple[Slab, np.ndarray]] | None = None) -> StepRecord:
+        """Algorithm 5 for one measurement; ``xi`` = y_t - f(y_{t-1}) for (5.22).
+
+        ``remeasure``: when the slab was formed for theta in the box of the current FPS
+        (slabs.py), a callable giving (slab, xi) for theta in Theta_0, used at a
+        re-initialization."""
         t0 = time.perf_counter()
         ep = self.episode
         Q = self.outer.intersect(slab.A, slab.b)
@@ -136,6 +142,8 @@ class SetMembershipFDI:
             # Algorithm 5, lines 17-18: re-initialize, then use this step's slab
             self._reset_sets()
             self.regression.reset()
+            if remeasure is not None:
+                slab, xi = remeasure()
             Q = self.theta0.intersect(slab.A, slab.b)
             depth, interior = chebyshev(Q)
             if depth < -EMPTY_TOL:         # even Theta_0 excludes this measurement

@@ -12,11 +12,16 @@ the step's timing. It also keeps a per-step :class:`StepRecord` history
 The slabs account for the **model error**: the plant steps with the exact RK4 of
 the forced dynamics, the diagnoser's model is f(x) + G(u) theta. ``model_error``:
 
-- ``"interval"`` (default): the splitting error r(x, u, theta) is enclosed online by
-  its centred form over the state box and theta in [0, 1]^3
+- ``"interval"`` (default): the splitting error is enclosed online by its centred
+  form over the state box and a theta box
   (:class:`~seaway.diagnosis.setmembership.slabs.SlabBuilder`); the sampled
-  difference between the diagnoser's and the plant's RK4 sub-steps (about 1e-5,
-  doubled) is added to d_bar;
+  difference between the diagnoser's and the plant's RK4 sub-steps (about 1e-5 at
+  dt = 0.1 s, doubled) is added to d_bar. By default (``input_map="local"``) the
+  input map is the exact step's theta-sensitivity at the measured state and the
+  theta box is the bounding box of the current FPS (``residual_box="fps"``; at a
+  re-initialization the slab is formed again over Theta_0); ``input_map="split"``,
+  ``residual_box="theta0"`` give the state-free G(u) of
+  :meth:`~seaway.vessel.model.VesselModel.split` over [0, 1]^3;
 - ``"sampled"``: the global bound of
   :meth:`~seaway.vessel.model.VesselModel.split_error_bound` (sampled over the
   operating envelope, plus the sub-step difference) is added to d_bar, as DESIGN.md
@@ -41,7 +46,7 @@ import numpy as np
 
 from seaway.diagnosis.setmembership.decision import SetMembershipFDI, StepRecord
 from seaway.diagnosis.setmembership.estimate import EstimateSettings
-from seaway.diagnosis.setmembership.slabs import ENCLOSURES, SlabBuilder
+from seaway.diagnosis.setmembership.slabs import ENCLOSURES, LocalSplit, SlabBuilder
 from seaway.types import Health
 from seaway.vessel.model import NTAU, THRUSTER_NAMES, VesselModel
 
@@ -63,8 +68,14 @@ class SetMembershipSettings:
     alpha: float = EstimateSettings.alpha
     whiten: bool = EstimateSettings.whiten
     regularize_to: str = EstimateSettings.regularize_to
+    input_map: str = "local"            # "local": dF/dtheta at y_{t-1}; "split": G(u)
+    residual_box: str = "fps"           # theta box of the remainder: "fps" or "theta0"
 
     def __post_init__(self) -> None:
+        if self.input_map not in ("local", "split"):
+            raise ValueError("input_map must be 'local' or 'split'")
+        if self.residual_box not in ("fps", "theta0"):
+            raise ValueError("residual_box must be 'fps' or 'theta0'")
         if not 0 <= self.phi <= 3:
             raise ValueError("phi must lie in 0..3")
         if self.enclosure not in ENCLOSURES:
@@ -116,6 +127,27 @@ def residual_function(model: VesselModel, dt_s: float, substeps: int) -> ca.Func
                        [sp.residual(z[:model.nx], u, z[model.nx:])])
 
 
+def local_split(model: VesselModel, dt_s: float, substeps: int) -> LocalSplit:
+    """The exact RK4 step linearized in theta at a measured state (slabs.LocalSplit):
+    G = dF/dtheta (y, u, theta_c) and the remainder F(x, u, theta) - f(x) - G theta."""
+    nx, p = model.nx, model.ntheta
+    sp = model.split(dt_s, substeps)
+    F = model.rk4(dt_s, substeps)
+    z = ca.SX.sym("z", nx + p)
+    u = ca.SX.sym("u", model.nu)
+    y = ca.SX.sym("y", nx)
+    tc = ca.SX.sym("tc", p)
+    zero = ca.DM.zeros(NTAU)
+    G = ca.jacobian(F(y, u, tc, zero), tc)
+    x, th = z[:nx], z[nx:]
+    residual = ca.Function(f"local_remainder_{substeps}", [z, u, y, tc],
+                           [F(x, u, th, zero) - sp.f(x) - G @ th])
+    G_fun = ca.Function(f"local_G_{substeps}", [u, y, tc], [G])
+    offset = ca.Function(f"local_offset_{substeps}", [y, u, tc],
+                         [F(y, u, tc, zero) - sp.f(y) - G @ tc])
+    return LocalSplit(residual=residual, G=model.fast(G_fun), offset=model.fast(offset))
+
+
 @dataclass
 class _Engine:
     name: str
@@ -153,6 +185,7 @@ class SetMembershipDiagnoser:
         self._errors: dict[tuple[int, str], np.ndarray] = {}
         self._splits: dict[int, tuple] = {}
         self._residuals: dict[int, ca.Function] = {}
+        self._locals: dict[int, LocalSplit] = {}
         configs = {"main": self.settings}
         for name, over in (compare or {}).items():
             configs[name] = replace(self.settings, **dict(over))
@@ -182,15 +215,19 @@ class SetMembershipDiagnoser:
     def _engine(self, name: str, s: SetMembershipSettings, keep_vertices: bool) -> _Engine:
         sp, f_num, G_num = self._split(s.substeps)
         d = self.d_bar + self.model_error(s.substeps, s.model_error)
-        res = None
-        if s.model_error == "interval":
+        res = local = None
+        if s.model_error == "interval" and s.input_map == "local":
+            if s.substeps not in self._locals:
+                self._locals[s.substeps] = local_split(self.model, self.dt_s, s.substeps)
+            local = self._locals[s.substeps]
+        elif s.model_error == "interval":
             if s.substeps not in self._residuals:
                 self._residuals[s.substeps] = residual_function(self.model, self.dt_s,
                                                                 s.substeps)
             res = self._residuals[s.substeps]
         p = self.model.ntheta
         slabs = SlabBuilder(sp.f, G_num, d, self.n_bar, s.enclosure, f_point=f_num,
-                            residual=res, theta_box=(np.zeros(p), np.ones(p)))
+                            residual=res, theta_box=(np.zeros(p), np.ones(p)), local=local)
         weights = 1.0 / np.maximum(d + self.n_bar, 1e-12)
         fdi = SetMembershipFDI(self.model.ntheta, s.phi, s.estimate, weights,
                                keep_vertices=keep_vertices)
@@ -211,12 +248,20 @@ class SetMembershipDiagnoser:
         flags: dict[str, float] = {}
         for eng in self.engines:
             t0 = time.perf_counter()
+            remeasure = None
             if eng.settings.ignore_noise:
                 slab = eng.slabs.ups_noise_free(u_prev, y_prev, y)
+                xi = eng.slabs.innovation(y_prev, y, u_prev)
             else:
-                slab = eng.slabs.ups(u_prev, y_prev, y)
-            xi = eng.slabs.innovation(y_prev, y)
-            rec = eng.fdi.step(t, slab, xi, truth)
+                box = eng.fdi.proj if eng.settings.residual_box == "fps" else None
+                slab = eng.slabs.ups(u_prev, y_prev, y, box)
+                xi = eng.slabs.innovation(y_prev, y, u_prev, box)
+                if box is not None and eng.slabs.local is not None:
+                    # at a re-initialization: the slab over Theta_0 (the fault moved
+                    # theta out of the FPS box)
+                    def remeasure(sl=eng.slabs):
+                        return (sl.ups(u_prev, y_prev, y), sl.innovation(y_prev, y, u_prev))
+            rec = eng.fdi.step(t, slab, xi, truth, remeasure=remeasure)
             ms = (time.perf_counter() - t0) * 1e3
             eng.update_ms.append(ms)
             pre = "" if eng.name == "main" else f"{eng.name}_"
