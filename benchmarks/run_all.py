@@ -72,7 +72,9 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--quick", action="store_true", help="short planner benchmark")
+    ap.add_argument("--no-imazu", action="store_true", help="skip the 22 Imazu problems")
     args = ap.parse_args()
+    t_start = time.perf_counter()
     print(f"# seaway benchmarks on {platform.machine()}, {platform.processor() or 'cpu'}, "
           f"Python {platform.python_version()}")
     bench_model(args.repeat)
@@ -89,6 +91,17 @@ def main() -> None:
     import active_fdi  # chapter 4: fault matrix and healthy campaign
 
     active_fdi.main(["--quick"] if args.quick else [])
+    results = ["bench/planner.json", "bench/setmembership.json", "bench/active_fdi.json"]
+    if not args.no_imazu:
+        print()
+        import imazu  # the 22 Imazu problems: the planner against the LOS baseline
+
+        for planner_name in ("rti", "los"):
+            imazu.main(["--planner", planner_name])
+            results.append(f"bench/imazu_{planner_name}.json")
+    print(f"\n# results ({time.perf_counter() - t_start:.0f} s):")
+    for name in results:
+        print(f"  {ROOT / name}")
 
 
 if __name__ == "__main__":
