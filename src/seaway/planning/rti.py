@@ -153,6 +153,7 @@ class RTIBackend:
         self.relaxed = False
         self._relaxing = False
         self._failed_last = False
+        self._allow_relax = True
         self.first_iterations, self.first_tol = first_iterations, first_tol
         self._first = True
         N, m = prob.N, prob.m
@@ -291,7 +292,7 @@ class RTIBackend:
         # while the hard problem stays infeasible, go straight to the relaxed QP (the
         # exact penalty gives the hard solution again as soon as one exists)
         status = -1 if (self._relaxing and mq > 0 and self.relax_l1 > 0) else qp.solve(*args)
-        if status != 0 and mq > 0 and self.relax_l1 > 0:
+        if status != 0 and mq > 0 and self.relax_l1 > 0 and self._allow_relax:
             # the hard QP has no solution: take the least-violation one (exact L1 penalty)
             key = -mq
             if key not in self._direct:
@@ -337,9 +338,15 @@ class RTIBackend:
         done = 0
         for _ in range(iters):
             done += 1
+            # a later iteration of a warm step that finds the hard QP infeasible stops
+            # there, keeping the previous iterate, rather than solving the relaxed QP too
+            self._allow_relax = cold or done == 1 or self._relaxing
             try:
                 dw, lam_g, lam_x, cost, viol = self._qp_step(w, lam_dyn, p, lbw, ubw, mq)
             except RuntimeError:        # HPIPM did not converge (infeasible QP or max. iter.)
+                if not cold and done > 1:
+                    done -= 1           # this step's plan is the last iterate that solved
+                    break
                 status = SolveStatus.FAILED
                 break
             w = w + dw
