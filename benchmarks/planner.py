@@ -164,6 +164,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--tables", action="store_true", help="print the tables of --out and stop")
     ap.add_argument("--outcomes-only", action="store_true",
                     help="rerun the five scenarios only, keeping the timing of --out")
+    ap.add_argument("--backend", choices=("rti", "ipopt"), default=None,
+                    help="rerun one backend only, keeping the other's rows of --out")
     args = ap.parse_args(argv)
     if args.tables:
         print(tables(args.out))
@@ -174,13 +176,20 @@ def main(argv: list[str] | None = None) -> None:
         Path(args.out).write_text(json.dumps(old, indent=1) + "\n")
         print(f"wrote {args.out}")
         return
-    backends = ("rti", "ipopt")
+    backends = (args.backend,) if args.backend else ("rti", "ipopt")
     counts = (0, 1, 2, 10) if args.quick else (0, 1, 2, 4, 6, 10, 20)
     duration = 30.0 if args.quick else 40.0
     print(f"# planner benchmark on {platform.machine()} ({platform.processor() or 'cpu'}), "
           f"N = 41, dk = 0.25 s")
     t = timing(backends, counts, duration)
     o = [] if args.quick else outcomes(backends)
+    if args.backend and Path(args.out).is_file():       # keep the other backend's rows
+        old = json.loads(Path(args.out).read_text())
+        t = [r for r in old["timing"] if r["backend"] != args.backend] + t
+        o = [r for r in old["outcomes"] if r["backend"] != args.backend] + o
+        order = {name: i for i, name in enumerate(CH3)}
+        t.sort(key=lambda r: (r["n_o"], r["backend"] != "rti"))
+        o.sort(key=lambda r: (order[r["scenario"]], r["backend"] != "rti"))
     by = {(r["n_o"], r["backend"]): r for r in t}
     ratio = None
     if (20, "rti") in by and (1, "rti") in by:

@@ -132,14 +132,21 @@ def bench_healthy(seeds: int) -> dict:
 
 
 def _variation(est: np.ndarray) -> float | None:
-    return float(np.sqrt(np.mean(np.diff(est) ** 2))) if est.size > 2 else None
+    """RMS of the step-to-step change (rows = steps; the norm over columns if 2-D)."""
+    if len(est) <= 2:
+        return None
+    d = np.diff(np.asarray(est, dtype=float), axis=0)
+    return float(np.sqrt(np.mean(np.sum(d.reshape(len(d), -1) ** 2, axis=1))))
 
 
 def bench_fault(seeds: list[int], adapt: bool = False) -> dict:
     """The fault case per seed: detection (phi = 1 and phi = 0), isolation, the final
     estimate, whether the FPS holds the true theta after the re-initialization, and the
     step-to-step variation of the regularized and unregularized estimates of theta_r
-    after it (whole run, and the first 10 s where the data are still sparse)."""
+    (and of the whole theta) after it (whole run, and the first 10 s where the data are
+    still sparse). "After it" starts at the detecting step t_D: the estimate there is
+    the first one after the re-initialization (a window of one sample), so the change
+    to the next one is the first post-re-initialization step and is counted."""
     rows = []
     for seed in seeds:
         sc = _adapting(_scenario("straight_fault_right", seed=seed), adapt)
@@ -152,10 +159,11 @@ def bench_fault(seeds: list[int], adapt: bool = False) -> dict:
             ep = eng.fdi.episode
             recs = eng.fdi.records
             t = np.array([rec.t for rec in recs])
-            after = t > (ep.detected_at if ep.detected_at is not None else t[-1])
+            after = t >= (ep.detected_at if ep.detected_at is not None else np.inf)
             first = after & (t <= (ep.detected_at or 0.0) + 10.0)
-            est = np.array([rec.estimate[1] for rec in recs])
-            unreg = np.array([rec.estimate_unreg[1] for rec in recs])
+            est_all = np.array([rec.estimate for rec in recs])
+            unreg_all = np.array([rec.estimate_unreg for rec in recs])
+            est, unreg = est_all[:, 1], unreg_all[:, 1]
             truth_in = [rec.truth_in_fps for rec, a in zip(recs, after, strict=True) if a]
             row[eng.name] = {
                 "detected_at": ep.detected_at,
@@ -175,6 +183,8 @@ def bench_fault(seeds: list[int], adapt: bool = False) -> dict:
                 "step_change_rms_unreg": _variation(unreg[after]),
                 "first10s_rms_reg": _variation(est[first]),
                 "first10s_rms_unreg": _variation(unreg[first]),
+                "step_change_rms_theta_reg": _variation(est_all[after]),
+                "step_change_rms_theta_unreg": _variation(unreg_all[after]),
                 "median_update_ms": float(np.median(eng.update_ms))}
         rows.append(row)
         m = row["main"]
@@ -184,7 +194,9 @@ def bench_fault(seeds: list[int], adapt: bool = False) -> dict:
               f"bounds_r {m['final_bounds_r']}, truth in FPS {m['truth_in_fps_after_reinit']}, "
               f"variation reg/unreg {m['step_change_rms_reg']:.4f}/"
               f"{m['step_change_rms_unreg']:.4f}, first 10 s {m['first10s_rms_reg']:.4f}/"
-              f"{m['first10s_rms_unreg']:.4f}" if m["detected_at"] is not None else
+              f"{m['first10s_rms_unreg']:.4f}, whole theta "
+              f"{m['step_change_rms_theta_reg']:.4f}/{m['step_change_rms_theta_unreg']:.4f}"
+              if m["detected_at"] is not None else
               f"fault seed {seed}: not detected")
     return {"adapt_to_estimate": adapt, "runs": rows}
 

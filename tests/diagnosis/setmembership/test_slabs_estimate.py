@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 from seaway.diagnosis.setmembership.estimate import (
+    EstimateSettings,
     WindowedRegression,
     adaptive_regularization,
     estimate,
@@ -102,3 +103,37 @@ def test_window_forgets():
     assert np.isclose(gram[0, 0], 4.0 + 9.0) and len(reg) == 2
     reg.reset()
     assert len(reg) == 0
+
+
+def test_regularizing_to_the_previous_estimate_holds_the_unexcited_directions():
+    # (5.23)-(5.24) with theta_tilde = theta_hat_{t-1} (the default). The window
+    # excites only theta_l - theta_r (sigma = sqrt(200)); the vertex centroid has
+    # moved from (0.5, 0.5, 0.5) to (0.4, 0.4, 0.2) as the set shrank.
+    assert EstimateSettings().regularize_to == "previous"
+    g = np.array([1.0, -1.0, 0.0])
+    gram, moment = 100.0 * np.outer(g, g), 100.0 * g * 0.4       # theta_l - theta_r = 0.4
+    box = Polytope.box(np.zeros(3), np.ones(3))
+    previous = np.array([0.7, 0.3, 0.6])
+    centroid = np.array([0.4, 0.4, 0.2])
+    reg, _ = estimate(gram, moment, box.A, box.b, centroid, previous, 10.0, 0.5)
+    unreg, _ = estimate(gram, moment, box.A, box.b, centroid, centroid, 0.0, 0.0)
+    to_centroid, _ = estimate(gram, moment, box.A, box.b, centroid, centroid, 10.0, 0.5)
+    assert np.allclose(reg, previous, atol=1e-6)                  # stays put
+    assert np.allclose(unreg, [0.6, 0.2, 0.2], atol=1e-6)         # jumps with the centroid
+    assert np.allclose(to_centroid, [0.6, 0.2, 0.2], atol=1e-4)   # and so does this one
+    # a weakly excited direction: sigma_b = 0.5, so lambda_b = 10 exp(-0.25) = 7.788 and
+    # the step to the least-squares theta_b = 0.9 is shrunk by 0.25 / (0.25 + 7.788)
+    gram = np.diag([400.0, 400.0, 0.25])
+    ls = np.array([0.8, 0.3, 0.9])
+    prev = np.array([0.8, 0.3, 0.5])
+    reg, sigma = estimate(gram, gram @ ls, box.A, box.b, np.full(3, 0.5), prev, 10.0, 0.5)
+    unreg, _ = estimate(gram, gram @ ls, box.A, box.b, np.full(3, 0.5), np.full(3, 0.5),
+                        0.0, 0.0)
+    lam_b = 10.0 * np.exp(-0.25)
+    assert np.allclose(sigma, [20.0, 20.0, 0.5])
+    assert np.isclose(reg[2], 0.5 + 0.4 * 0.25 / (0.25 + lam_b), atol=1e-6)   # 0.5124
+    assert np.isclose(reg[2], 0.5124, atol=1e-4) and np.allclose(unreg, ls, atol=1e-6)
+    assert np.allclose(reg[:2], ls[:2], atol=1e-3)
+    # no bias at the fixed point: from the least-squares solution it does not move
+    again, _ = estimate(gram, gram @ ls, box.A, box.b, np.full(3, 0.5), ls, 10.0, 0.5)
+    assert np.allclose(again, ls, atol=1e-6)

@@ -19,8 +19,22 @@ directions of Phi (DESIGN.md's reading of (5.24)):
 
 so a direction the recent inputs did not excite (sigma_i ~ 0) is pulled towards
 theta_tilde with weight lambda_bar, an excited one is left to the data. Directions
-beyond the rank of Phi (fewer rows than p) count as sigma = 0. theta_tilde is the
-vertex centroid of the feasible set (default) or the previous estimate.
+beyond the rank of Phi (fewer rows than p) count as sigma = 0.
+
+theta_tilde, "the regularization value of theta" (not specified further), is by
+default the **previous estimate** theta_hat_{t-1} (``regularize_to="previous"``;
+theta_hat = the centroid of Theta_0 after a (re-)initialization), so the penalty is
+on the *change* of the estimate in the directions the window does not excite:
+unconstrained, theta_hat_t - theta_hat_{t-1} = (Phi'Phi + Lambda)^-1 Phi'(xi - Phi
+theta_hat_{t-1}), i.e. the least-squares step shrunk by sigma_i^2 / (sigma_i^2 +
+lambda_i) in each singular direction (zero where sigma_i = 0). Its fixed point is the
+(constrained) least-squares solution, so it adds no bias once the data excite every
+direction. The chapter names the vertex centroid theta_t^c separately in the same
+sentence (the QP's initial guess theta^0), and the centroid moves more than the
+estimates do (fault case, after the re-initialization: step RMS of its theta_r
+0.027-0.037, of the estimates' 0.003-0.017, docs/diagnosis.md), and regularizing
+towards it injects that motion into the weak directions;
+``regularize_to="centroid"`` keeps that reading for comparison.
 
 The QP is solved by a primal active-set method (Nocedal & Wright, Algorithm 16.3)
 started at the vertex centroid theta_c, which lies in Theta_bar_t: the warm start
@@ -45,7 +59,7 @@ class EstimateSettings:
     lambda_max: float = 10.0           # lambda_bar of (5.24)
     alpha: float = 0.5                 # decay rate alpha of (5.24), per unit singular value
     whiten: bool = True                # divide each row by d_bar_i + n_bar_i
-    regularize_to: str = "centroid"    # theta_tilde: "centroid" or "previous"
+    regularize_to: str = "previous"    # theta_tilde: "previous" estimate or "centroid"
 
     def __post_init__(self) -> None:
         if self.window < 1:
