@@ -354,6 +354,10 @@ class RTIBackend:
             status = SolveStatus.OK
             if iters > 1 and self._step_size(dw, cold) < tol:
                 break
+            if not cold and self.relaxed:
+                # the hard problem has no solution: one least-violation QP per step, as
+                # iterating the L1-penalized problem only trades violations differently
+                break
         self._first = self._first and status is not SolveStatus.OK
         self._failed_last = status is not SolveStatus.OK
         if status is SolveStatus.OK and self.relaxed:
