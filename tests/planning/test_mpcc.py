@@ -185,3 +185,27 @@ def test_rti_iterates_more_only_when_a_constraint_changes_the_plan(model):
     err_few = np.abs(plans["few"] - plans["conv"]).max()
     assert err_one > 0.02                       # the lag is real (m) ...
     assert err_few < 0.5 * err_one              # ... and the extra iterations halve it
+
+
+def test_rti_later_iteration_failure_keeps_the_first_iterate(model):
+    """A step whose second QP fails still applies its first QP's plan (status ok, one
+    iteration counted), instead of falling back to the shifted previous plan."""
+    path = waypoint_path([[0, 0], [100, 0]])
+    ship = ObstacleState("OV", 16.0, 0.3, math.pi, 1.0, 1.25, 0.29)
+    pl = MPCCPlanner(model, path, 1.0, 0.25, MPCCSettings(
+        size=ProblemSize(horizon=41, max_ships=2), backend="rti", rti_iterations=4,
+        rti_step_tol=1e-9))
+    pl.step(_obs(0.0, [0, 0, 0, 1.0, 0, 0]))
+    b = pl.backend
+    real, calls = b._qp_step, []
+
+    def second_fails(*args, **kw):
+        calls.append(1)
+        if len(calls) == 2:
+            raise RuntimeError("HPIPM returned status 1")
+        return real(*args, **kw)
+
+    b._qp_step = second_fails
+    out = pl.step(_obs(0.25, [0.25, 0, 0, 1.0, 0, 0], [ship]))
+    assert out.status == "ok" and out.log["iterations"] == 1 and len(calls) == 2
+    assert pl.failures == 0
