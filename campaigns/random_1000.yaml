@@ -1,6 +1,6 @@
 # Issue 7's campaign: 1,000 random encounters (1-6 ships, 10 % of them not complying)
-# with the chapter-3 planner. About 35-45 minutes with --jobs 2 on an idle 2-core
-# machine (one run takes 3-5 s); resumable, so it can be run in pieces:
+# with the chapter-3 planner. About 38 minutes with --jobs 2 on a 2-core
+# machine (measured 2,291 s); resumable, so it can be run in pieces:
 #   seaway campaign campaigns/random_1000.yaml --out out/random_1000 --jobs 2
 #   seaway report out/random_1000
 name: random_1000
