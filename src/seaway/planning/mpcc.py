@@ -20,6 +20,7 @@ import numpy as np
 from seaway.colregs.constraints import ConstraintSettings, Halfspaces, generate, heading_floor
 from seaway.colregs.encounter import RoleSettings, assess, encounter
 from seaway.paths import Path
+from seaway.planning import rti
 from seaway.planning.backends import Backend, IpoptBackend, PlanResult, SolveStatus, WarmStart
 from seaway.planning.problem import NZ, MPCCProblem, MPCCWeights, ProblemSize
 from seaway.types import ControlOutput, Observation, Role
@@ -38,8 +39,8 @@ class MPCCSettings:
     first_solve_iterations: int = 300
     # real-time backend: SQP iterations per step at most, and the pose step (m, rad)
     # below which one iteration is enough (planning/rti.py)
-    rti_iterations: int = 4
-    rti_step_tol: float = 0.005
+    rti_iterations: int = rti.ITERATIONS
+    rti_step_tol: float = rti.STEP_TOL
     # chapter 4, Algorithm 2: steer an azimuth to the angle a diagnoser asks for
     # (Health.reconfigure) by switching the cost (4.22); False ignores such requests
     honour_reconfigure: bool = True
@@ -53,9 +54,7 @@ def make_backend(name: str, prob: MPCCProblem, settings: MPCCSettings | None = N
     if name == "ipopt":
         return IpoptBackend(prob)
     if name == "rti":
-        from seaway.planning.rti import RTIBackend
-
-        return RTIBackend(prob, iterations=cfg.rti_iterations, step_tol=cfg.rti_step_tol)
+        return rti.RTIBackend(prob, iterations=cfg.rti_iterations, step_tol=cfg.rti_step_tol)
     raise ValueError(f"unknown MPCC backend '{name}' (ipopt, rti)")
 
 

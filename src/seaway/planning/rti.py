@@ -41,6 +41,8 @@ _TRI_I, _TRI_J = np.tril_indices(NB)       # lower triangle of a stage block (ro
 _TRI_IN, _TRI_JN = np.tril_indices(NZ)     # ... of the terminal block
 # successful solves take 3 iterations (median), 13 (99th percentile), 24 at most on the
 # six-ship scenario; a hard QP still unsolved after 25 is taken as infeasible
+# per-step iteration cap and pose tolerance (m, rad) of warm solves (module docstring)
+ITERATIONS, STEP_TOL = 4, 0.005
 HPIPM_OPTIONS = {"mode": "speed", "iter_max": 25, "res_g_max": 1e-6, "res_b_max": 1e-6,
                  "res_d_max": 1e-6, "res_m_max": 1e-6}
 
@@ -144,7 +146,8 @@ class RTIBackend:
     def __init__(self, prob: MPCCProblem, eps: float = 1e-4, first_iterations: int = 15,
                  first_tol: float = 1e-6, use_direct: bool = True,
                  soft_l1: float = 0.0, soft_l2: float = 0.0, relax_l1: float = 3e3,
-                 relax_l2: float = 300.0, iterations: int = 4, step_tol: float = 0.005) -> None:
+                 relax_l2: float = 300.0, iterations: int = ITERATIONS,
+                 step_tol: float = STEP_TOL) -> None:
         self.prob, self.eps = prob, eps
         self.iterations, self.step_tol = iterations, step_tol
         self.soft_l1, self.soft_l2 = soft_l1, soft_l2
