@@ -65,6 +65,30 @@ def test_qp_matches_a_reference_solver():
         assert np.allclose(x, z.value, atol=1e-6)
 
 
+def test_qp_warm_start_is_exact_and_rejects_wrong_guesses():
+    # the active-set guess is accepted only when it passes the KKT check: a right guess
+    # gives the cold-start solution in 0 iterations, a wrong one (a row that is not
+    # active, an inactive-but-needed row left out, an index out of range) falls back
+    rng = np.random.default_rng(3)
+    box = Polytope.box(np.zeros(3), np.ones(3))
+    A = np.vstack([box.A, [[1.0, 1.0, 1.0]]])
+    b = np.concatenate([box.b, [1.2]])
+    for _ in range(20):
+        M = rng.normal(size=(3, 3))
+        P = M @ M.T + 0.1 * np.eye(3)
+        q = rng.normal(size=3) * 3
+        cold, _ = solve_qp(P, q, A, b, np.full(3, 0.2))
+        active: list[int] = []
+        first, _ = solve_qp(P, q, A, b, np.full(3, 0.2), active=active)
+        assert np.allclose(first, cold, atol=1e-12)
+        again, it = solve_qp(P, q, A, b, np.full(3, 0.2), active=list(active))
+        assert it == 0 and np.allclose(again, cold, atol=1e-12)
+        wrong = sorted(set(range(len(b))) - set(active))[:1]
+        for guess in (wrong, [], [len(b) + 3]):
+            x, _ = solve_qp(P, q, A, b, np.full(3, 0.2), active=list(guess))
+            assert np.allclose(x, cold, atol=1e-9)
+
+
 def test_noise_free_data_recovers_theta():
     rng = np.random.default_rng(1)
     theta = np.array([0.9, 0.2, 0.6])

@@ -113,6 +113,7 @@ class SetMembershipFDI:
         self.theta_hat = self.centroid.copy()
         self.theta_hat_unreg = self.centroid.copy()
         self.proj = (lo.copy(), hi.copy())
+        self._active: tuple[list[int], list[int]] = ([], [])   # QP warm starts (reg., unreg.)
 
     # -- one step ------------------------------------------------------------------
     def step(self, t: float, slab: Slab, xi: np.ndarray,
@@ -173,9 +174,10 @@ class SetMembershipFDI:
         tilde = self.centroid if self.est.regularize_to == "centroid" else self.theta_hat
         self.theta_hat, sigma = estimate(gram, moment, self.outer.A, self.outer.b,
                                          self.centroid, tilde, self.est.lambda_max,
-                                         self.est.alpha)
+                                         self.est.alpha, active=self._active[0])
         self.theta_hat_unreg, _ = estimate(gram, moment, self.outer.A, self.outer.b,
-                                           self.centroid, self.centroid, 0.0, 0.0)
+                                           self.centroid, self.centroid, 0.0, 0.0,
+                                           active=self._active[1])
         rec = StepRecord(
             t=t, empty=empty, lower=lo, upper=hi, estimate=self.theta_hat.copy(),
             estimate_unreg=self.theta_hat_unreg.copy(), centroid=self.centroid.copy(),

@@ -80,13 +80,49 @@ def adaptive_regularization(gram: np.ndarray, lambda_max: float,
     return (V * lam) @ V.T, sigma[::-1]
 
 
+def _try_active_set(H: np.ndarray, q: np.ndarray, A: np.ndarray, b: np.ndarray,
+                    work: list[int], tol: float) -> np.ndarray | None:
+    """The minimizer of 0.5 x'Hx + q'x with the rows ``work`` of Ax <= b as equalities,
+    if it satisfies the KKT conditions of the inequality QP (primal feasible, multipliers
+    non-negative); None otherwise. With H positive definite the KKT point is the unique
+    optimum, so a guessed active set that passes this check gives the exact solution."""
+    n, m = len(q), len(work)
+    try:
+        if m == 0:
+            x, lam = np.linalg.solve(H, -q), np.zeros(0)
+        else:
+            if m > n or max(work) >= len(b):
+                return None
+            Aw = A[work]
+            K = np.zeros((n + m, n + m))
+            K[:n, :n], K[:n, n:], K[n:, :n] = H, Aw.T, Aw
+            sol = np.linalg.solve(K, np.concatenate([-q, b[work]]))
+            x, lam = sol[:n], sol[n:]
+    except np.linalg.LinAlgError:
+        return None
+    scale = np.maximum(1.0, np.abs(b))
+    if np.all(A @ x - b <= 1e3 * tol * scale) and (m == 0 or lam.min() >= -1e3 * tol):
+        return x
+    return None
+
+
 def solve_qp(P: np.ndarray, q: np.ndarray, A: np.ndarray, b: np.ndarray, x0: np.ndarray,
-             max_iter: int = 100, tol: float = 1e-10) -> tuple[np.ndarray, int]:
+             max_iter: int = 100, tol: float = 1e-10,
+             active: list[int] | None = None) -> tuple[np.ndarray, int]:
     """min x'Px + q'x s.t. Ax <= b, P positive definite, from a feasible x0.
 
     Primal active-set method (Nocedal & Wright 2006, Algorithm 16.3); returns
-    (x, iterations). Raises RuntimeError when it does not converge."""
+    (x, iterations). Raises RuntimeError when it does not converge.
+
+    ``active``: a warm start for a sequence of similar QPs (the estimate of each
+    step): a guess of the active rows, tried first with one KKT solve and accepted
+    only if it passes the optimality check (then iterations = 0); on return the list
+    holds the solution's active rows."""
     H = 2.0 * P
+    if active is not None:
+        x = _try_active_set(H, q, A, b, active, tol)
+        if x is not None:
+            return x, 0
     x = np.array(x0, dtype=float)
     n = len(x)
     scale = np.maximum(1.0, np.abs(b))
@@ -115,6 +151,8 @@ def solve_qp(P: np.ndarray, q: np.ndarray, A: np.ndarray, b: np.ndarray, x0: np.
             step, lam = np.linalg.solve(H, -g), np.zeros(0)
         if np.abs(step).max() <= tol * max(1.0, np.abs(x).max()):
             if m == 0 or lam.min() >= -tol:
+                if active is not None:
+                    active[:] = work
                 return x, it
             work.pop(int(np.argmin(lam)))
             continue
@@ -185,15 +223,18 @@ class WindowedRegression:
 
 def estimate(gram: np.ndarray, moment: np.ndarray, A: np.ndarray, b: np.ndarray,
              centroid: np.ndarray, theta_tilde: np.ndarray, lambda_max: float,
-             alpha: float) -> tuple[np.ndarray, np.ndarray]:
+             alpha: float, active: list[int] | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The QP (5.23) with Lambda of (5.24), warm-started at the vertex centroid.
 
-    ``gram`` = Phi' Phi, ``moment`` = Phi' xi. Returns (theta_hat, sigma)."""
+    ``gram`` = Phi' Phi, ``moment`` = Phi' xi. Returns (theta_hat, sigma). ``active``:
+    the previous step's active rows of H_bar (Algorithm 4 keeps one row per
+    predefined direction, so row i means the same direction every step), tried first
+    and updated (:func:`solve_qp`)."""
     p = centroid.size
     Lam, sigma = adaptive_regularization(gram, lambda_max, alpha)
     P = gram + Lam
     ridge = 1e-9 * max(np.trace(P), 1e-12)
     P = P + ridge * np.eye(p)
     q = -2.0 * (moment + Lam @ theta_tilde + ridge * theta_tilde)
-    theta, _ = solve_qp(P, q, A, b, centroid)
+    theta, _ = solve_qp(P, q, A, b, centroid, active=active)
     return theta, sigma
