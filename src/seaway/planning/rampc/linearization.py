@@ -1,27 +1,27 @@
-"""The error dynamics the tube design works on, derived from ``VesselModel.split``.
+"""The error dynamics the tube design works on, in the Cartesian force inputs.
 
-The discrete model is the theta-linear split x+ = f(x) + G(u) theta (5.1)/(6.14).
-The incremental Lyapunov function measures the deviation in the **nominal body
-frame** (docs/rampc.md, "why a rotating frame"):
+The nominal model is the RK4 step x+ = F(x, f, theta) of the continuous dynamics with the
+thruster force components f as inputs (:func:`~seaway.planning.rampc.forces.cartesian_dynamics`),
+affine in theta and f in continuous time. The incremental Lyapunov function measures the
+deviation in the **nominal body frame** (docs/rampc.md, "why a rotating frame"):
 
     e = T(psi_bar) (x - x_bar),  T(psi) = blockdiag(R2(psi)^T, 1, 1, 1, 1),
 
 with the heading difference wrapped to (-pi, pi]. The model is equivariant under
 rotations and translations of the plane, so one step of the error obeys
 
-    e+ = Rot(-phi) [F(x~) - F(x~_bar)],   phi = psi_bar+ - psi_bar,
+    e+ = Rot(-phi) [F(x~, f, theta) - F(x~_bar, f_bar, theta)],   phi = psi_bar+ - psi_bar,
 
 where x~_bar = (0, 0, 0, nu_bar) and x~ = x~_bar + e are the two states seen from
 the nominal's frame and Rot(-phi) = T(phi) rotates the position error into the next
 nominal frame. Its Jacobian is
 
-    A~ = Rot(-phi) A(psi_rel, nu),   B~ = B(u, theta)
+    A~ = Rot(-phi) dF/dx (psi_rel, nu, f, theta),   B~ = Rot(-phi) dF/df (...),
 
-(B has no position rows, so the rotation leaves it unchanged), with A = df/dx and
-B = d(G(u) theta)/du from ``ca.jacobian`` of the split -- nothing is written twice.
-A depends on the heading only through psi_rel (the heading along the segment between
-x~_bar and x~, bounded by the tube) and on (u, v, r); B on the inputs and affinely
-on theta.
+from ``ca.jacobian`` -- nothing is written twice. The heading enters only through psi_rel
+(the heading along the segment between x~_bar and x~, bounded by the tube); phi is the
+nominal's own heading increment F(x~_bar, f, theta)[2]. In continuous time B does not
+depend on f at all; RK4 couples it to the state within the step (O(dt^2)).
 """
 
 from __future__ import annotations
@@ -31,11 +31,12 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from seaway.vessel.model import NTHETA, NU, NX, VesselModel
+from seaway.planning.rampc.forces import FORCE_NAMES, NF, cartesian_dynamics
+from seaway.vessel.model import NTAU, NTHETA, NX, VesselModel
 
-#: names of the grid coordinates, in order: heading along the segment, body
-#: velocities, inputs, and the rotation of the nominal frame over one step
-GRID_NAMES = ("psi_rel", "u", "v", "r", "tau_l", "tau_r", "tau_b", "alpha_l", "alpha_r", "phi")
+#: names of the grid coordinates, in order: heading along the segment, body velocities,
+#: thruster force components
+GRID_NAMES = ("psi_rel", "u", "v", "r", *FORCE_NAMES)
 
 
 def frame_rotation(psi: float | np.ndarray) -> np.ndarray:
@@ -65,64 +66,73 @@ def frame_error(x: np.ndarray, x_bar: np.ndarray) -> np.ndarray:
 class ErrorModel:
     """CasADi functions of the error dynamics of one discretization (dt_s, substeps).
 
-    ``jac(g, theta) -> (A~, B~)`` with g the 10 grid coordinates of :data:`GRID_NAMES`;
-    ``dpsi(nu, u, theta) -> phi`` the nominal heading increment over one step;
-    ``f``, ``G`` the split itself (x -> x+, u -> 6x3).
+    ``jac(g, theta) -> (A~, B~)`` with g the 9 grid coordinates of :data:`GRID_NAMES`;
+    ``step(x, f, theta) -> x+`` the nominal RK4 step; ``G(x, f, theta) -> dF/dtheta`` (6x3),
+    the input map of the fault parameters (6.23).
     """
 
     dt_s: float
     substeps: int
     jac: ca.Function
-    dpsi: ca.Function
-    f: ca.Function
+    step: ca.Function
     G: ca.Function
     depends: tuple[bool, ...]   # which grid coordinates enter (A~, B~)
 
     def jacobians(self, grid: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Evaluate (A~, B~) at many points: grid (n, 10), theta (n, 3) -> (n,6,6), (n,6,5)."""
+        """Evaluate (A~, B~) at many points: grid (n, 9), theta (n, 3) -> (n,6,6), (n,6,5)."""
         grid, theta = np.atleast_2d(grid), np.atleast_2d(theta)
         n = grid.shape[0]
         A, B = self.jac.map(n)(grid.T, theta.T)
         A = np.asarray(A).reshape(NX, NX, n, order="F").transpose(2, 0, 1)
-        B = np.asarray(B).reshape(NX, NU, n, order="F").transpose(2, 0, 1)
+        B = np.asarray(B).reshape(NX, NF, n, order="F").transpose(2, 0, 1)
         return A, B
 
-    def G_many(self, u: np.ndarray) -> np.ndarray:
-        """G(u) at many inputs: (n, 5) -> (n, 6, 3)."""
-        u = np.atleast_2d(u)
-        n = u.shape[0]
-        G = np.asarray(self.G.map(n)(u.T))
+    def G_many(self, x: np.ndarray, f: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """dF/dtheta at many points: (n, 6), (n, 5), (n, 3) -> (n, 6, 3)."""
+        x, f, theta = np.atleast_2d(x), np.atleast_2d(f), np.atleast_2d(theta)
+        n = max(x.shape[0], f.shape[0], theta.shape[0])
+        x, f, theta = (np.broadcast_to(a, (n, a.shape[1])) for a in (x, f, theta))
+        G = np.asarray(self.G.map(n)(x.T, f.T, theta.T))
         return G.reshape(NX, NTHETA, n, order="F").transpose(2, 0, 1)
 
-    def heading_increment(self, nu: np.ndarray, u: np.ndarray, theta: np.ndarray) -> np.ndarray:
-        """phi = psi_bar+ - psi_bar at many points ((n,3), (n,5), (n,3) -> (n,))."""
-        nu, u, theta = np.atleast_2d(nu), np.atleast_2d(u), np.atleast_2d(theta)
-        return np.asarray(self.dpsi.map(nu.shape[0])(nu.T, u.T, theta.T)).ravel()
+    def steps(self, x: np.ndarray, f: np.ndarray, theta: np.ndarray) -> np.ndarray:
+        """F(x, f, theta) at many points ((n, 6), (n, 5), (n, 3) -> (n, 6))."""
+        x, f, theta = np.atleast_2d(x), np.atleast_2d(f), np.atleast_2d(theta)
+        n = max(x.shape[0], f.shape[0], theta.shape[0])
+        x, f, theta = (np.broadcast_to(a, (n, a.shape[1])) for a in (x, f, theta))
+        return np.asarray(self.step.map(n)(x.T, f.T, theta.T)).T
 
 
 def error_model(model: VesselModel, dt_s: float, substeps: int = 1) -> ErrorModel:
-    """Build the error-dynamics Jacobians from ``model.split(dt_s, substeps)``."""
-    sp = model.split(dt_s, substeps)
-    g = ca.SX.sym("g", len(GRID_NAMES))
-    th = ca.SX.sym("theta", NTHETA)
-    x = ca.vertcat(0, 0, g[0], g[1], g[2], g[3])
-    u = g[4:9]
-    phi = g[9]
+    """Build the error-dynamics Jacobians of the RK4 step in the force inputs."""
+    fc = cartesian_dynamics(model)
     xs = ca.SX.sym("x", NX)
-    us = ca.SX.sym("u", NU)
-    A_of_x = ca.Function("A_split", [xs], [ca.jacobian(sp.f(xs), xs)])
-    B_of_u = ca.Function("B_split", [us, th], [ca.jacobian(sp.G(us) @ th, us)])
+    fs = ca.SX.sym("f", NF)
+    th = ca.SX.sym("theta", NTHETA)
+    zero = ca.DM.zeros(NTAU)
+    h = dt_s / substeps
+    xn = xs
+    for _ in range(substeps):
+        k1 = fc(xn, fs, th, zero)
+        k2 = fc(xn + h / 2 * k1, fs, th, zero)
+        k3 = fc(xn + h / 2 * k2, fs, th, zero)
+        k4 = fc(xn + h * k3, fs, th, zero)
+        xn = xn + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    step = ca.Function("rampc_step", [xs, fs, th], [xn], ["x", "f", "theta"], ["x_next"])
+    G = ca.Function("rampc_G", [xs, fs, th], [ca.jacobian(xn, th)], ["x", "f", "theta"], ["G"])
+    g = ca.SX.sym("g", len(GRID_NAMES))
+    x = ca.vertcat(0, 0, g[0], g[1], g[2], g[3])
+    f = g[4:4 + NF]
+    phi = step(ca.vertcat(0, 0, 0, g[1], g[2], g[3]), f, th)[2]
+    A_of = ca.Function("A_step", [xs, fs, th], [ca.jacobian(xn, xs)])
+    B_of = ca.Function("B_step", [xs, fs, th], [ca.jacobian(xn, fs)])
     c, s = ca.cos(phi), ca.sin(phi)
     rot = ca.SX.eye(NX)
     rot[0, 0], rot[0, 1], rot[1, 0], rot[1, 1] = c, s, -s, c      # T(phi) = Rot(-phi)
-    A = rot @ A_of_x(x)
-    B = rot @ B_of_u(u, th)
+    A = rot @ A_of(x, f, th)
+    B = rot @ B_of(x, f, th)
     depends = tuple(bool(ca.depends_on(ca.vertcat(ca.vec(A), ca.vec(B)), g[i]))
                     for i in range(len(GRID_NAMES)))
     jac = ca.Function("rampc_jac", [g, th], [A, B], ["g", "theta"], ["A", "B"])
-    nu = ca.SX.sym("nu", 3)
-    x0 = ca.vertcat(0, 0, 0, nu)
-    step = sp.f(x0) + sp.G(us) @ th
-    dpsi = ca.Function("rampc_dpsi", [nu, us, th], [step[2]], ["nu", "u", "theta"], ["phi"])
-    return ErrorModel(dt_s=float(dt_s), substeps=int(substeps), jac=jac, dpsi=dpsi,
-                      f=sp.f, G=sp.G, depends=depends)
+    return ErrorModel(dt_s=float(dt_s), substeps=int(substeps), jac=jac, step=step, G=G,
+                      depends=depends)

@@ -1,0 +1,502 @@
+"""Offline design of the contingency RAMPC (section 6.3, Algorithm 6).
+
+:func:`design_tube` solves the SDP (6.8) (discrete-time form, :mod:`.lmis`) over a
+gridding of the operating region and the vertices of the fault set, in the force inputs
+of :mod:`.forces` and the nominal-body-frame error of :mod:`.linearization`, and
+computes Algorithm 6's constants:
+
+- P = X^-1, K = Y P (6.10), the contraction rate rho, the tightening constants
+  eps_j^s of every row of the operating polytope Z (6.5) and eps^o of the position
+  (any unit normal of a half-space, (6.36)), and eps_psi of the heading;
+- d_bar = max_{d in D} ||d||_P (6.24), with D the disturbance box enlarged by the model
+  mismatch of the nominal step (plant sub-steps, curvature in theta), and rotated over
+  every heading (the disturbance acts in NED, the metric in the body frame);
+- n_bar_P = max ||n||_P over the noise box: the tube starts there (6.7b with a measured
+  state, not the true one);
+- c_B = sqrt(n_theta), eta_0 = 0.5 max_i (theta_max - theta_min) of [0, 1]^3;
+- L_B (6.26): c_B max ||G(x, kappa) - G(x_bar, u_bar)||_P / ||x - x_bar||_P over the
+  tube region, by sampling plus local maximization (docs/rampc.md gives the density and
+  what it changes);
+- L_B,rho (6.29) is zero here: the contraction LMI holds at every vertex of the fault set,
+  hence (affine in theta) on its convex hull, so rho holds for any nominal theta_bar in it
+  and (6.28) needs no correction;
+- delta_bar (6.7h): the largest tube whose P-ball keeps the heading error within the
+  gridded psi_rel range.
+
+rho is chosen, not only bisected: the smallest feasible rho_min is found by bisection,
+then the rho in ``rho_candidates`` (>= rho_min) that minimizes the worst input-row
+tightening after N steps of disturbance, max_j eps_j d_bar (1 - rho^N) / (1 - rho), is
+kept (a fast contraction needs large gains, hence large eps; a slow one lets the tube grow).
+
+Designs are cached as JSON under ``$SEAWAY_CACHE/rampc``, keyed by the settings and the
+vessel parameters (:func:`load_or_design`); ``seaway design`` recomputes them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import itertools
+import json
+import logging
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize
+from scipy.stats import qmc
+from tqdm import tqdm
+
+from seaway.codegen import cache_dir
+from seaway.planning.rampc.forces import NF, force_box
+from seaway.planning.rampc.linearization import GRID_NAMES, ErrorModel, error_model
+from seaway.planning.rampc.lmis import SdpData, SdpSolution, TubeSdp, contraction_factors
+from seaway.vessel.model import NTHETA, NX, VesselModel
+
+log = logging.getLogger(__name__)
+
+DESIGN_VERSION = 1
+#: vertices of the worst single-fault set Theta_0 of (6.4): {theta in [0,1]^3 | sum >= 2}
+SINGLE_FAULT_VERTICES = ((1.0, 1.0, 1.0), (0.0, 1.0, 1.0), (1.0, 0.0, 1.0), (1.0, 1.0, 0.0))
+CH5_DISTURBANCE = (0.02, 0.03, 0.003, 0.02, 0.03, 0.01)
+CH5_NOISE = (0.01, 0.01, 0.001, 0.007, 0.005, 0.012)
+
+
+@dataclass(frozen=True)
+class DesignSettings:
+    """What the offline design covers (units: m, rad, m/s, rad/s, N; per sample)."""
+
+    dt_s: float = 0.25
+    substeps: int = 1                     # RK4 sub-steps of the nominal model
+    plant_substeps: int = 4               # of the plant, for the model mismatch in D
+    horizon: int = 41                     # N, for the choice of rho
+    surge: tuple[float, float] = (-0.1, 1.3)
+    sway_max: float = 0.3
+    yaw_rate_max: float = 0.3
+    psi_rel_max: float = 0.15             # heading deviation covered by the grid
+    forward_deg: tuple[float, ...] = (0.0, 30.0, 60.0)    # azimuth polygon (forces.py)
+    reverse: tuple[float, float] = (1.0, 3.0)
+    theta_vertices: tuple[tuple[float, float, float], ...] = SINGLE_FAULT_VERTICES
+    disturbance: tuple[float, ...] = CH5_DISTURBANCE
+    noise: tuple[float, ...] = CH5_NOISE
+    grid_points: int = 40                 # Latin-hypercube points (plus the velocity corners)
+    validation_points: int = 2000         # fresh samples to check the contraction on
+    lipschitz_samples: int = 4000         # samples for L_B before local maximization
+    rho_candidates: tuple[float, ...] = (0.9, 0.93, 0.95, 0.97, 0.98, 0.99)
+    cutting_rounds: int = 4               # verification rounds on the validation points
+    cutting_points: int = 20              # violators added to the grid per round
+    c_o: float = 1.0                      # weight of eps_o^2 (times 1 / range^2 = 1 m^-2)
+    c_psi: float = 1.0
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if len(self.disturbance) != NX or len(self.noise) != NX:
+            raise ValueError("disturbance and noise need one bound per state (6)")
+        if min(self.disturbance) < 0 or min(self.noise) < 0:
+            raise ValueError("disturbance and noise bounds must be non-negative")
+        if not self.surge[0] < self.surge[1] or self.sway_max <= 0 or self.yaw_rate_max <= 0:
+            raise ValueError("the operating region must have positive extent")
+        if self.grid_points < 1 or self.dt_s <= 0:
+            raise ValueError("grid_points must be >= 1 and dt_s > 0")
+
+    def key(self, model: VesselModel) -> str:
+        blob = json.dumps({"v": DESIGN_VERSION, "s": asdict(self),
+                           "p": asdict(model.params)}, sort_keys=True, default=str)
+        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+
+
+@dataclass
+class TubeDesign:
+    """Algorithm 6's output (all in physical units; the error is e = T(psi_bar)(x - x_bar))."""
+
+    settings: DesignSettings
+    rho: float
+    rho_min: float
+    P: np.ndarray
+    K: np.ndarray                 # f = f_bar + K e
+    L_s: np.ndarray               # rows of Z: L_s [x; f] <= l_s (x in the body frame)
+    l_s: np.ndarray
+    row_names: list[str]
+    eps_s: np.ndarray             # h_j + eps_j delta <= 0
+    eps_o: float
+    eps_psi: float
+    d_box: np.ndarray             # disturbance box + model mismatch, per state
+    d_bar: float                  # (6.24)
+    n_bar: float                  # noise in the P norm: the initial tube
+    c_B: float
+    eta_0: float
+    L_B: float                    # (6.26)
+    L_B_rho: float                # (6.29), zero: see the module docstring
+    G_max: float                  # max ||G||_P over the region (for w_bar)
+    delta_bar: float              # (6.7h)
+    grid_contraction: float       # max ||A + BK||_P over the grid (<= rho)
+    validation_contraction: float  # ... over fresh samples
+    lmi_min_eig: float            # smallest eigenvalue of the contraction LMIs (scaled)
+    merit: float                  # worst input-row tightening after N steps (fraction)
+    info: dict = field(default_factory=dict)
+
+    @property
+    def w_bar(self) -> float:
+        """An upper bound of the mixed uncertainty (6.7h) at eta_0 and delta_bar."""
+        return self.d_bar + self.eta_0 * self.c_B * self.G_max
+
+    def mixed_uncertainty(self, G_norm: float | np.ndarray, eta: float,
+                          delta: float | np.ndarray = 0.0,
+                          lipschitz: bool = False) -> float | np.ndarray:
+        """The mixed-uncertainty bound w of (6.22)-(6.25).
+
+        Default: d_bar + eta c_B ||G(x_bar, u_bar)||_P, from the split
+        x+ - x_bar+ = [F(x, kappa, theta) - F(x_bar, u_bar, theta)]
+        + [F(x_bar, u_bar, theta) - F(x_bar, u_bar, theta_bar)] + d: the first bracket
+        contracts by rho because the LMI holds at the *true* theta (every vertex of the
+        fault set, hence its hull), the second is G(x_bar, u_bar)(theta - theta_bar).
+        ``lipschitz=True`` adds the chapter's eta L_B delta (6.22)/(6.25), which comes from
+        splitting at theta_bar instead and is needed only when the contraction holds at
+        theta_bar alone; with L_B of this design, rho + eta L_B >= 1 already at
+        eta = (1 - rho) / L_B (docs/rampc.md)."""
+        w = self.d_bar + eta * self.c_B * np.asarray(G_norm)
+        if lipschitz:
+            w = w + eta * self.L_B * np.asarray(delta)
+        return w
+
+    def G_norm(self, G: np.ndarray) -> np.ndarray:
+        """||G||_P = ||P^1/2 G||_2 (induced from the 2-norm of theta), for (..., 6, 3)."""
+        Lc = np.linalg.cholesky(self.P)
+        return np.linalg.norm(np.einsum("ji,...jk->...ik", Lc, G), ord=2, axis=(-2, -1))
+
+    def to_json(self) -> dict:
+        out = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            out[f.name] = asdict(v) if f.name == "settings" else (
+                v.tolist() if isinstance(v, np.ndarray) else v)
+        return out
+
+    @classmethod
+    def from_json(cls, d: dict) -> TubeDesign:
+        s = dict(d["settings"])
+        for k in ("surge", "forward_deg", "reverse", "disturbance", "noise", "rho_candidates"):
+            s[k] = tuple(s[k])
+        s["theta_vertices"] = tuple(tuple(v) for v in s["theta_vertices"])
+        kw = dict(d)
+        kw["settings"] = DesignSettings(**s)
+        for k in ("P", "K", "L_s", "l_s", "eps_s", "d_box"):
+            kw[k] = np.asarray(kw[k], dtype=float)
+        return cls(**kw)
+
+
+# -- the pieces -------------------------------------------------------------------------
+
+def operating_polytope(model: VesselModel, s: DesignSettings
+                       ) -> tuple[np.ndarray, np.ndarray, list[str]]:
+    """Z = {(x, f) | L_s [x; f] <= l_s} (6.5): surge, sway, yaw-rate bounds and the force
+    polytope; each row scaled so that its range over Z is 1 (the c_j = 1/range^2 of (6.8a))."""
+    Af, bf = force_box(model.params, forward_deg=s.forward_deg, reverse=s.reverse)
+    rows, rhs, names = [], [], []
+    for i, (lo, hi, nm) in enumerate(((s.surge[0], s.surge[1], "u"),
+                                      (-s.sway_max, s.sway_max, "v"),
+                                      (-s.yaw_rate_max, s.yaw_rate_max, "r"))):
+        r = np.zeros(NX + NF)
+        r[3 + i] = 1.0
+        rows += [r / (hi - lo), -r / (hi - lo)]
+        rhs += [hi / (hi - lo), -lo / (hi - lo)]
+        names += [f"{nm}_max", f"{nm}_min"]
+    # the range of a force row over the force polytope: its support in -a minus in +a
+    from scipy.optimize import linprog
+
+    for j, (a, b) in enumerate(zip(Af, bf, strict=True)):
+        lo = linprog(a, A_ub=Af, b_ub=bf, bounds=[(None, None)] * NF).fun
+        rng = b - lo
+        r = np.concatenate([np.zeros(NX), a]) / rng
+        rows.append(r)
+        rhs.append(b / rng)
+        names.append(f"force_{j}")
+    return np.array(rows), np.array(rhs), names
+
+
+def _force_samples(model: VesselModel, s: DesignSettings, n: int,
+                   rng: np.random.Generator) -> np.ndarray:
+    """n force vectors uniformly from the force polytope (rejection from its box)."""
+    Af, bf = force_box(model.params, forward_deg=s.forward_deg, reverse=s.reverse)
+    p = model.params
+    lo = np.array([-p.tau_lr_max_N, -p.tau_lr_max_N, -p.tau_lr_max_N, -p.tau_lr_max_N,
+                   p.tau_b_min_N])
+    hi = np.array([p.tau_lr_max_N] * 4 + [p.tau_b_max_N])
+    out = np.empty((0, NF))
+    while len(out) < n:
+        c = rng.uniform(lo, hi, (4 * n, NF))
+        out = np.vstack([out, c[(c @ Af.T <= bf).all(axis=1)]])
+    return out[:n]
+
+
+def grid(model: VesselModel, s: DesignSettings, n: int, seed: int) -> np.ndarray:
+    """Grid coordinates (psi_rel, u, v, r, f): a Latin hypercube over the state part with
+    forces from the polytope, plus the 16 corners of the state part (forces at random)."""
+    rng = np.random.default_rng(seed)
+    lo = np.array([-s.psi_rel_max, s.surge[0], -s.sway_max, -s.yaw_rate_max])
+    hi = -lo
+    hi[1] = s.surge[1]
+    st = lo + qmc.LatinHypercube(d=4, seed=seed).random(n) * (hi - lo)
+    corners = np.array(list(itertools.product(*zip(lo, hi, strict=True))))
+    st = np.vstack([st, corners])
+    return np.hstack([st, _force_samples(model, s, len(st), rng)])
+
+
+def jacobian_samples(em: ErrorModel, g: np.ndarray, thetas: np.ndarray
+                     ) -> tuple[np.ndarray, np.ndarray]:
+    """(A~, B~) at every grid point x every theta vertex."""
+    G = np.repeat(g, len(thetas), axis=0)
+    T = np.tile(thetas, (len(g), 1))
+    return em.jacobians(G, T)
+
+
+def rotated_box_norm(P: np.ndarray, box: np.ndarray, n_psi: int = 720) -> float:
+    """max ||T(psi) d||_P over the vertices d of the box and headings psi (the position part
+    of a NED vector seen in the nominal body frame), refined by a local search in psi."""
+    from seaway.planning.rampc.linearization import frame_rotation
+
+    V = np.array(list(itertools.product(*[(-b, b) for b in box])))
+    psi = np.linspace(-np.pi, np.pi, n_psi, endpoint=False)
+    T = frame_rotation(psi)
+    vals = np.einsum("pij,vj->pvi", T, V)
+    q = np.sqrt(np.einsum("pvi,ij,pvj->pv", vals, P, vals))
+    best = float(q.max())
+    p_i, v_i = np.unravel_index(np.argmax(q), q.shape)
+
+    def neg(ps):
+        z = frame_rotation(ps[0])[0] @ V[v_i]
+        return -float(np.sqrt(z @ P @ z))
+
+    res = minimize(neg, [psi[p_i]], method="Nelder-Mead", options={"xatol": 1e-8})
+    return max(best, -float(res.fun))
+
+
+def model_mismatch(model: VesselModel, em: ErrorModel, s: DesignSettings,
+                   n: int = 4000) -> np.ndarray:
+    """Per-state bound of what the nominal step leaves out, added to D: the plant's finer
+    RK4 (``plant_substeps``) and the curvature of the RK4 step in theta,
+    F(x, f, theta) - F(x, f, theta_bar) - G(x, f, theta_bar)(theta - theta_bar), sampled
+    over the region (theta, theta_bar in [0, 1]^3), times a safety factor of 2."""
+    rng = np.random.default_rng(s.seed + 7)
+    x = np.column_stack([np.zeros(n), np.zeros(n), rng.uniform(-np.pi, np.pi, n),
+                         rng.uniform(*s.surge, n), rng.uniform(-s.sway_max, s.sway_max, n),
+                         rng.uniform(-s.yaw_rate_max, s.yaw_rate_max, n)])
+    f = _force_samples(model, s, n, rng)
+    th = rng.uniform(0, 1, (n, NTHETA))
+    tb = rng.uniform(0, 1, (n, NTHETA))
+    Gb = em.G_many(x, f, tb)
+    curv = em.steps(x, f, th) - em.steps(x, f, tb) - np.einsum("nij,nj->ni", Gb, th - tb)
+    fine = error_model(model, s.dt_s, s.plant_substeps) if s.plant_substeps != s.substeps \
+        else em
+    sub = fine.steps(x, f, th) - em.steps(x, f, th)
+    return 2.0 * (np.abs(curv).max(axis=0) + np.abs(sub).max(axis=0))
+
+
+def _frame_G(em: ErrorModel, nu: np.ndarray, e: np.ndarray, f: np.ndarray,
+             theta: np.ndarray) -> np.ndarray:
+    """Rot(-phi) G(x~, f, theta) with x~ = (0, 0, 0, nu) + e seen from the nominal's frame
+    (phi the nominal's heading increment), for (n, .) arrays."""
+    from seaway.planning.rampc.linearization import frame_rotation
+
+    n = len(nu)
+    xb = np.column_stack([np.zeros((n, 3)), nu])
+    phi = em.steps(xb, f[:, :NF] if f.ndim == 2 else f, theta)[:, 2]
+    G = em.G_many(xb + e, f, theta)
+    return np.einsum("nij,njk->nik", frame_rotation(phi), G)
+
+
+def lipschitz_B(em: ErrorModel, model: VesselModel, s: DesignSettings, P: np.ndarray,
+                K: np.ndarray, delta_bar: float, thetas: np.ndarray) -> tuple[float, dict]:
+    """L_B of (6.26) (without c_B): max ||G~(x~, f_bar + K e) - G~(x~_bar, f_bar)||_P / ||e||_P
+    over nominal velocities and forces in the region, errors with ||e||_P <= delta_bar and
+    the theta vertices; sampled, then the 5 best samples refined by Nelder-Mead."""
+    rng = np.random.default_rng(s.seed + 11)
+    n = s.lipschitz_samples
+    Lc = np.linalg.cholesky(P)
+    Linv_T = np.linalg.inv(Lc).T
+
+    def ratio(nu, fb, z, th):
+        e = z @ Linv_T.T                     # ||e||_P = ||z||
+        Gk = _frame_G(em, nu, e, fb + e @ K.T, th)
+        G0 = _frame_G(em, nu, np.zeros_like(e), fb, th)
+        num = np.linalg.norm(np.einsum("ji,njk->nik", Lc, Gk - G0), ord=2, axis=(1, 2))
+        return num / np.linalg.norm(z, axis=1)
+
+    nu = np.column_stack([rng.uniform(*s.surge, n), rng.uniform(-s.sway_max, s.sway_max, n),
+                          rng.uniform(-s.yaw_rate_max, s.yaw_rate_max, n)])
+    fb = _force_samples(model, s, n, rng)
+    z = rng.normal(size=(n, NX))
+    z *= (delta_bar * rng.uniform(0.01, 1.0, n) / np.linalg.norm(z, axis=1))[:, None]
+    th = thetas[rng.integers(0, len(thetas), n)]
+    r = ratio(nu, fb, z, th)
+    best = float(r.max())
+    for i in np.argsort(r)[-5:]:
+        def neg(v, i=i):
+            zz = v[None, :]
+            nz = np.linalg.norm(zz)
+            if nz > delta_bar:
+                zz = zz * delta_bar / nz
+            return -float(ratio(nu[i:i + 1], fb[i:i + 1], zz, th[i:i + 1])[0])
+        res = minimize(neg, z[i], method="Nelder-Mead",
+                       options={"maxiter": 400, "xatol": 1e-6, "fatol": 1e-9})
+        best = max(best, -float(res.fun))
+    return best, {"sampled": float(r.max()), "refined": best, "samples": n}
+
+
+def _G_max(em: ErrorModel, model: VesselModel, s: DesignSettings, P: np.ndarray,
+           thetas: np.ndarray, n: int = 4000) -> float:
+    rng = np.random.default_rng(s.seed + 13)
+    nu = np.column_stack([rng.uniform(*s.surge, n), rng.uniform(-s.sway_max, s.sway_max, n),
+                          rng.uniform(-s.yaw_rate_max, s.yaw_rate_max, n)])
+    fb = _force_samples(model, s, n, rng)
+    th = thetas[rng.integers(0, len(thetas), n)]
+    G = _frame_G(em, nu, np.zeros((n, NX)), fb, th)
+    Lc = np.linalg.cholesky(P)
+    return float(np.linalg.norm(np.einsum("ji,njk->nik", Lc, G), ord=2, axis=(1, 2)).max())
+
+
+# -- the design -------------------------------------------------------------------------
+
+def design_tube(model: VesselModel, s: DesignSettings | None = None,
+                progress: bool = False) -> TubeDesign:
+    """Algorithm 6 (module docstring). Raises RuntimeError if no rho < 1 is feasible."""
+    s = s or DesignSettings()
+    em = error_model(model, s.dt_s, s.substeps)
+    thetas = np.array(s.theta_vertices, dtype=float)
+    g = grid(model, s, s.grid_points, s.seed)
+    A, B = jacobian_samples(em, g, thetas)
+    L_s, l_s, names = operating_polytope(model, s)
+    # Z's rows act on (x, f) with l_s on the right; (6.8d) needs L_j [X; Y] for the error
+    # (the constant part is the nominal's), and the weights c_j = 1 (rows scaled to range 1)
+    mism = model_mismatch(model, em, s)
+    d_box = np.asarray(s.disturbance, float) + mism
+    dv = np.array(list(itertools.product(*[(-b, b) for b in np.maximum(d_box, 1e-9)])))
+    p = model.params
+    data = SdpData(A=A, B=B, L_s=L_s, c_s=np.ones(len(l_s)), C=np.eye(NX)[:2], c_o=s.c_o,
+                   c_psi=s.c_psi, d_vertices=dv, x_scale=np.maximum(d_box, 1e-6),
+                   u_scale=np.array([p.tau_lr_max_N] * 4 + [p.tau_b_max_N]))
+    sdp = TubeSdp(data)
+    bar = tqdm(total=8 + len(s.rho_candidates), desc="tube SDP", unit="solve",
+               disable=not progress)
+    lo, hi, sol_hi = 0.3, 0.999, None
+    if (sol_hi := sdp.solve(hi)) is None:
+        bar.close()
+        raise RuntimeError(f"SDP (6.8) infeasible for every rho < 1 ({len(A)} samples)")
+    bar.update()
+    for _ in range(7):
+        mid = 0.5 * (lo + hi)
+        sol = sdp.solve(mid)
+        bar.update()
+        if sol is None:
+            lo = mid
+        else:
+            hi, sol_hi = mid, sol
+    rho_min = hi
+    candidates: list[tuple[float, SdpSolution]] = [(rho_min, sol_hi)]
+    for rho in s.rho_candidates:
+        if rho > rho_min:
+            sol = sdp.solve(rho)
+            if sol is not None:
+                candidates.append((rho, sol))
+        bar.update()
+    bar.close()
+
+    def score(sol: SdpSolution) -> tuple[float, float, np.ndarray, np.ndarray]:
+        P = sol.P
+        d_bar = rotated_box_norm(P, d_box)
+        growth = d_bar * (1 - sol.rho ** s.horizon) / (1 - sol.rho)
+        eps = _row_eps(L_s, sol.X, sol.K)
+        force_rows = np.array([nm.startswith("force") for nm in names])
+        return float(eps[force_rows].max() * growth), d_bar, eps, P
+
+    scored = [(score(sol), rho, sol) for rho, sol in candidates]
+    (merit, d_bar, eps, P), rho, sol = min(scored, key=lambda t: t[0][0])
+    # cutting planes: check the contraction on fresh samples; add the worst violators to
+    # the grid and solve again at this rho (the next larger candidate if it turns infeasible)
+    rounds = []
+    vg = grid(model, s, s.validation_points, s.seed + 101)
+    VA, VB = jacobian_samples(em, vg, thetas)
+    for _ in range(s.cutting_rounds):
+        cf = contraction_factors(sol.P, sol.K, VA, VB)
+        rounds.append({"rho": rho, "samples": int(len(A)), "validation": float(cf.max())})
+        if cf.max() <= rho * (1 + 1e-3):
+            break
+        worst = np.argsort(cf)[-s.cutting_points:]
+        A, B = np.concatenate([A, VA[worst]]), np.concatenate([B, VB[worst]])
+        sdp = TubeSdp(dataclasses.replace(data, A=A, B=B))
+        new_sol = None
+        for r in [rho] + [c for c in s.rho_candidates if c > rho]:
+            new_sol = sdp.solve(r)
+            if new_sol is not None:
+                rho = r
+                break
+        if new_sol is None:
+            raise RuntimeError("SDP (6.8) infeasible after adding the validation violators")
+        sol = new_sol
+        (merit, d_bar, eps, P) = score(sol)
+    data = dataclasses.replace(data, A=A, B=B)
+    K = sol.K
+    X = sol.X
+    eps_o = float(np.sqrt(np.linalg.eigvalsh(X[:2, :2]).max()))
+    eps_psi = float(np.sqrt(X[2, 2]))
+    delta_bar = s.psi_rel_max / eps_psi
+    nb = rotated_box_norm(P, np.asarray(s.noise, float))
+    gc = float(contraction_factors(P, K, A, B).max())
+    gv = float(contraction_factors(P, K, VA, VB).max())
+    L_B, linfo = lipschitz_B(em, model, s, P, K, delta_bar, thetas)
+    c_B = float(np.sqrt(NTHETA))
+    from seaway.planning.rampc.lmis import lmi_min_eigenvalues
+
+    lmin = float(lmi_min_eigenvalues(sol, A, B, data.x_scale).min())
+    info = {"samples": int(len(A)), "grid_points": int(len(g)), "solver": sol.solver,
+            "status": sol.status, "candidates": [
+                {"rho": r, "merit": sc[0], "d_bar": sc[1]} for sc, r, _ in scored],
+            "lipschitz": linfo, "cutting_planes": rounds, "model_mismatch": mism.tolist()}
+    return TubeDesign(settings=s, rho=float(rho), rho_min=float(rho_min), P=P, K=K, L_s=L_s,
+                      l_s=l_s, row_names=names, eps_s=eps, eps_o=eps_o, eps_psi=eps_psi,
+                      d_box=d_box, d_bar=float(d_bar), n_bar=float(nb), c_B=c_B, eta_0=0.5,
+                      L_B=float(c_B * L_B), L_B_rho=0.0,
+                      G_max=_G_max(em, model, s, P, thetas), delta_bar=float(delta_bar),
+                      grid_contraction=gc, validation_contraction=gv, lmi_min_eig=lmin,
+                      merit=float(merit), info=info)
+
+
+def _row_eps(L_s: np.ndarray, X: np.ndarray, K: np.ndarray) -> np.ndarray:
+    """eps_j = max_{||e||_P <= 1} L_j [e; K e] = sqrt(L_j [I; K] X [I; K]' L_j')."""
+    IK = np.vstack([np.eye(NX), K])
+    M = L_s @ IK
+    return np.sqrt(np.einsum("ji,ik,jk->j", M, X, M))
+
+
+def validation_grid(model: VesselModel, em: ErrorModel, s: DesignSettings, P: np.ndarray,
+                    K: np.ndarray, thetas: np.ndarray) -> float:
+    """max ||A~ + B~ K||_P over fresh random points of the region and the theta vertices."""
+    g = grid(model, s, s.validation_points, s.seed + 101)
+    A, B = jacobian_samples(em, g, thetas)
+    return float(contraction_factors(P, K, A, B).max())
+
+
+def design_path(model: VesselModel, s: DesignSettings) -> Path:
+    return cache_dir() / "rampc" / f"design-{s.key(model)}.json"
+
+
+def load_or_design(model: VesselModel, s: DesignSettings | None = None, force: bool = False,
+                   progress: bool = False) -> TubeDesign:
+    """The cached design for these settings and this vessel, computed if missing."""
+    s = s or DesignSettings()
+    path = design_path(model, s)
+    if path.exists() and not force:
+        try:
+            return TubeDesign.from_json(json.loads(path.read_text()))
+        except (ValueError, KeyError, TypeError) as exc:
+            log.warning("ignoring unreadable tube design %s (%s)", path, exc)
+    d = design_tube(model, s, progress=progress)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_suffix(".tmp")
+    tmp.write_text(json.dumps(d.to_json(), indent=1))
+    tmp.replace(path)
+    return d
+
+
+__all__ = ["DesignSettings", "TubeDesign", "design_tube", "load_or_design", "design_path",
+           "operating_polytope", "GRID_NAMES"]
