@@ -4,6 +4,7 @@
     seaway validate SCENARIO.yaml [...]
     seaway campaign SPEC.yaml --out DIR [--jobs N] [--scheduler ADDRESS]
     seaway report DIR
+    seaway design [--grid N] [--disturbance d1,...,d6] [--force] [--out FILE]
 
 Exit codes: 0 for a completed run (a collision is a result, not an error),
 2 for bad input, with one line on stderr naming the file and the field.
@@ -54,7 +55,67 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument("--quiet", action="store_true", help="no progress bar")
     rp = sub.add_parser("report", help="write a Markdown and HTML report of campaign results")
     rp.add_argument("folder", help="results folder written by `seaway campaign`")
+    d = sub.add_parser("design", help="offline tube design of the contingency RAMPC "
+                       "(chapter 6, Algorithm 6), cached")
+    d.add_argument("--vessel", default="cybership2", help="vessel parameter set")
+    d.add_argument("--dt", type=float, default=0.25, help="sampling period, s")
+    d.add_argument("--grid", type=int, default=40, help="Latin-hypercube grid points")
+    d.add_argument("--disturbance", default=None,
+                   help="six per-sample disturbance bounds x,y,psi,u,v,r (default: chapter 5)")
+    d.add_argument("--noise", default=None, help="six noise bounds (default: chapter 5)")
+    d.add_argument("--force", action="store_true", help="recompute even if cached")
+    d.add_argument("--out", default=None, help="also write the design JSON here")
+    d.add_argument("--quiet", action="store_true", help="no progress bar")
     return p
+
+
+def _bounds(text: str | None, name: str) -> tuple[float, ...] | None:
+    if text is None:
+        return None
+    try:
+        vals = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        raise ScenarioError("<command line>", name, f"--{name} needs six numbers, "
+                            f"comma-separated, not {text!r}") from None
+    if len(vals) != 6 or min(vals) < 0:
+        raise ScenarioError("<command line>", name, f"--{name} needs six non-negative "
+                            f"numbers (x, y, psi, u, v, r), not {text!r}")
+    return vals
+
+
+def _design(args: argparse.Namespace) -> int:
+    import json
+
+    from seaway.planning.rampc.design import DesignSettings, design_path, load_or_design
+    from seaway.vessel.model import VesselModel
+    from seaway.vessel.params import load_vessel
+
+    kw: dict = {"dt_s": args.dt, "grid_points": args.grid}
+    for name in ("disturbance", "noise"):
+        v = _bounds(getattr(args, name), name)
+        if v is not None:
+            kw[name] = v
+    try:
+        settings = DesignSettings(**kw)
+        model = VesselModel(load_vessel(args.vessel))
+    except (ValueError, FileNotFoundError) as exc:
+        raise ScenarioError("<command line>", "design", str(exc)) from None
+    d = load_or_design(model, settings, force=args.force, progress=not args.quiet)
+    force_rows = [i for i, n in enumerate(d.row_names) if n.startswith("force")]
+    print(f"rho {d.rho:.4f} (smallest feasible {d.rho_min:.4f}); contraction on the grid "
+          f"{d.grid_contraction:.4f}, on {settings.validation_points} fresh samples "
+          f"{d.validation_contraction:.4f}")
+    print(f"d_bar {d.d_bar:.3f}, n_bar {d.n_bar:.3f}, c_B {d.c_B:.3f}, L_B {d.L_B:.3f}, "
+          f"max ||G||_P {d.G_max:.3f}, delta_bar {d.delta_bar:.3f}")
+    print(f"eps_o {d.eps_o:.4f} m, eps_psi {d.eps_psi:.4f} rad, eps_s (per unit range) "
+          f"velocities {d.eps_s[:6].max():.4f}, forces {d.eps_s[force_rows].max():.4f}")
+    print(f"worst force-row tightening after N = {settings.horizon} steps of disturbance: "
+          f"{d.merit:.2f} of its range")
+    print(f"design: {design_path(model, settings)}")
+    if args.out:
+        Path(args.out).write_text(json.dumps(d.to_json(), indent=1))
+        print(f"wrote {args.out}")
+    return 0
 
 
 def _run(args: argparse.Namespace) -> int:
@@ -185,6 +246,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         if args.command == "run":
             return _run(args)
+        if args.command == "design":
+            return _design(args)
         if args.command in ("campaign", "report"):
             return _campaign(args) if args.command == "campaign" else _report(args)
         return _validate(args)

@@ -119,3 +119,25 @@ def test_bad_settings_are_refused():
         tube.DesignSettings(disturbance=(0.1, 0.1))
     with pytest.raises(ValueError, match="positive extent"):
         tube.DesignSettings(surge=(1.0, 0.5))
+
+
+def test_design_command_reports_and_refuses_bad_bounds(model, tmp_path, monkeypatch, design,
+                                                       capsys):
+    import json
+
+    from seaway.cli import main
+
+    assert main(["design", "--disturbance", "1,2,3"]) == 2
+    assert "--disturbance needs six non-negative numbers" in capsys.readouterr().err
+    # a cached design is read and summarized, and written where asked
+    monkeypatch.setenv("SEAWAY_CACHE", str(tmp_path))
+    s = tube.DesignSettings(grid_points=40)
+    path = tube.design_path(model, s)
+    path.parent.mkdir(parents=True)
+    path.write_text(json.dumps({**design.to_json(), "settings": __import__(
+        "dataclasses").asdict(s)}))
+    out = tmp_path / "d.json"
+    assert main(["design", "--quiet", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert f"rho {design.rho:.4f}" in text and str(path) in text
+    assert json.loads(out.read_text())["rho"] == design.rho
