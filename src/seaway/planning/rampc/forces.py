@@ -62,7 +62,9 @@ def reachable(fx: np.ndarray, fy: np.ndarray, params: VesselParams, tol: float =
     (angle range [-pi/2, pi/2]: forward half-disk of radius tau_max, backward of |tau_min|)."""
     if not (math.isclose(params.alpha_min_rad, -math.pi / 2)
             and math.isclose(params.alpha_max_rad, math.pi / 2)):
-        raise NotImplementedError("reachable() assumes the azimuth range [-pi/2, pi/2]")
+        raise ValueError("the force-input design needs the azimuth range [-pi/2, pi/2] "
+                         f"(vessel limits: alpha in [{params.alpha_min_rad}, "
+                         f"{params.alpha_max_rad}])")
     fx, fy = np.asarray(fx, float), np.asarray(fy, float)
     r = np.hypot(fx, fy)
     return np.where(fx >= 0, r <= params.tau_lr_max_N + tol, r <= -params.tau_lr_min_N + tol)
