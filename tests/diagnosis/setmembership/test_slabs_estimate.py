@@ -48,16 +48,20 @@ def test_zero_rows_of_G_are_no_constraint():
     assert bad.inconsistent
 
 
-def test_qp_matches_a_reference_solver():
-    cp = pytest.importorskip("cvxpy")
-    rng = np.random.default_rng(0)
+def _qp_cases(seed: int, n: int):
+    """n random strictly convex QPs over the unit cube cut by sum(theta) <= 1.2."""
+    rng = np.random.default_rng(seed)
     box = Polytope.box(np.zeros(3), np.ones(3))
     A = np.vstack([box.A, [[1.0, 1.0, 1.0]]])
     b = np.concatenate([box.b, [1.2]])
-    for _ in range(10):
+    for _ in range(n):
         M = rng.normal(size=(3, 3))
-        P = M @ M.T + 0.1 * np.eye(3)
-        q = rng.normal(size=3) * 3
+        yield M @ M.T + 0.1 * np.eye(3), rng.normal(size=3) * 3, A, b
+
+
+def test_qp_matches_a_reference_solver():
+    cp = pytest.importorskip("cvxpy")
+    for P, q, A, b in _qp_cases(0, 10):
         x, _ = solve_qp(P, q, A, b, np.full(3, 0.2))
         z = cp.Variable(3)
         cp.Problem(cp.Minimize(cp.quad_form(z, P) + q @ z), [A @ z <= b]).solve(
@@ -69,14 +73,7 @@ def test_qp_warm_start_is_exact_and_rejects_wrong_guesses():
     # the active-set guess is accepted only when it passes the KKT check: a right guess
     # gives the cold-start solution in 0 iterations, a wrong one (a row that is not
     # active, an inactive-but-needed row left out, an index out of range) falls back
-    rng = np.random.default_rng(3)
-    box = Polytope.box(np.zeros(3), np.ones(3))
-    A = np.vstack([box.A, [[1.0, 1.0, 1.0]]])
-    b = np.concatenate([box.b, [1.2]])
-    for _ in range(20):
-        M = rng.normal(size=(3, 3))
-        P = M @ M.T + 0.1 * np.eye(3)
-        q = rng.normal(size=3) * 3
+    for P, q, A, b in _qp_cases(3, 20):
         cold, _ = solve_qp(P, q, A, b, np.full(3, 0.2))
         active: list[int] = []
         first, _ = solve_qp(P, q, A, b, np.full(3, 0.2), active=active)

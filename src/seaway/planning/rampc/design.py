@@ -300,7 +300,7 @@ def _frame_G(em: ErrorModel, nu: np.ndarray, e: np.ndarray, f: np.ndarray,
 
     n = len(nu)
     xb = np.column_stack([np.zeros((n, 3)), nu])
-    phi = em.steps(xb, f[:, :NF] if f.ndim == 2 else f, theta)[:, 2]
+    phi = em.steps(xb, f, theta)[:, 2]
     G = em.G_many(xb + e, f, theta)
     return np.einsum("nij,njk->nik", frame_rotation(phi), G)
 
@@ -466,14 +466,6 @@ def _row_eps(L_s: np.ndarray, X: np.ndarray, K: np.ndarray) -> np.ndarray:
     IK = np.vstack([np.eye(NX), K])
     M = L_s @ IK
     return np.sqrt(np.einsum("ji,ik,jk->j", M, X, M))
-
-
-def validation_grid(model: VesselModel, em: ErrorModel, s: DesignSettings, P: np.ndarray,
-                    K: np.ndarray, thetas: np.ndarray) -> float:
-    """max ||A~ + B~ K||_P over fresh random points of the region and the theta vertices."""
-    g = grid(model, s, s.validation_points, s.seed + 101)
-    A, B = jacobian_samples(em, g, thetas)
-    return float(contraction_factors(P, K, A, B).max())
 
 
 def design_path(model: VesselModel, s: DesignSettings) -> Path:
