@@ -43,14 +43,25 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import linprog, minimize
 from scipy.stats import qmc
 from tqdm import tqdm
 
 from seaway.codegen import cache_dir
 from seaway.planning.rampc.forces import NF, force_box
-from seaway.planning.rampc.linearization import GRID_NAMES, ErrorModel, error_model
-from seaway.planning.rampc.lmis import SdpData, SdpSolution, TubeSdp, contraction_factors
+from seaway.planning.rampc.linearization import (
+    GRID_NAMES,
+    ErrorModel,
+    error_model,
+    frame_rotation,
+)
+from seaway.planning.rampc.lmis import (
+    SdpData,
+    SdpSolution,
+    TubeSdp,
+    contraction_factors,
+    lmi_min_eigenvalues,
+)
 from seaway.vessel.model import NTHETA, NX, VesselModel
 
 log = logging.getLogger(__name__)
@@ -202,8 +213,6 @@ def operating_polytope(model: VesselModel, s: DesignSettings
         rhs += [hi / (hi - lo), -lo / (hi - lo)]
         names += [f"{nm}_max", f"{nm}_min"]
     # the range of a force row over the force polytope: its support in -a minus in +a
-    from scipy.optimize import linprog
-
     for j, (a, b) in enumerate(zip(Af, bf, strict=True)):
         lo = linprog(a, A_ub=Af, b_ub=bf, bounds=[(None, None)] * NF).fun
         rng = b - lo
@@ -227,6 +236,12 @@ def _force_samples(model: VesselModel, s: DesignSettings, n: int,
         c = rng.uniform(lo, hi, (4 * n, NF))
         out = np.vstack([out, c[(c @ Af.T <= bf).all(axis=1)]])
     return out[:n]
+
+
+def _velocity_samples(s: DesignSettings, n: int, rng: np.random.Generator) -> np.ndarray:
+    """n body velocities (u, v, r) uniformly from the operating region."""
+    return np.column_stack([rng.uniform(*s.surge, n), rng.uniform(-s.sway_max, s.sway_max, n),
+                            rng.uniform(-s.yaw_rate_max, s.yaw_rate_max, n)])
 
 
 def grid(model: VesselModel, s: DesignSettings, n: int, seed: int) -> np.ndarray:
@@ -253,8 +268,6 @@ def jacobian_samples(em: ErrorModel, g: np.ndarray, thetas: np.ndarray
 def rotated_box_norm(P: np.ndarray, box: np.ndarray, n_psi: int = 720) -> float:
     """max ||T(psi) d||_P over the vertices d of the box and headings psi (the position part
     of a NED vector seen in the nominal body frame), refined by a local search in psi."""
-    from seaway.planning.rampc.linearization import frame_rotation
-
     V = np.array(list(itertools.product(*[(-b, b) for b in box])))
     psi = np.linspace(-np.pi, np.pi, n_psi, endpoint=False)
     T = frame_rotation(psi)
@@ -279,8 +292,7 @@ def model_mismatch(model: VesselModel, em: ErrorModel, s: DesignSettings,
     over the region (theta, theta_bar in [0, 1]^3), times a safety factor of 2."""
     rng = np.random.default_rng(s.seed + 7)
     x = np.column_stack([np.zeros(n), np.zeros(n), rng.uniform(-np.pi, np.pi, n),
-                         rng.uniform(*s.surge, n), rng.uniform(-s.sway_max, s.sway_max, n),
-                         rng.uniform(-s.yaw_rate_max, s.yaw_rate_max, n)])
+                         _velocity_samples(s, n, rng)])
     f = _force_samples(model, s, n, rng)
     th = rng.uniform(0, 1, (n, NTHETA))
     tb = rng.uniform(0, 1, (n, NTHETA))
@@ -296,8 +308,6 @@ def _frame_G(em: ErrorModel, nu: np.ndarray, e: np.ndarray, f: np.ndarray,
              theta: np.ndarray) -> np.ndarray:
     """Rot(-phi) G(x~, f, theta) with x~ = (0, 0, 0, nu) + e seen from the nominal's frame
     (phi the nominal's heading increment), for (n, .) arrays."""
-    from seaway.planning.rampc.linearization import frame_rotation
-
     n = len(nu)
     xb = np.column_stack([np.zeros((n, 3)), nu])
     phi = em.steps(xb, f, theta)[:, 2]
@@ -322,8 +332,7 @@ def lipschitz_B(em: ErrorModel, model: VesselModel, s: DesignSettings, P: np.nda
         num = np.linalg.norm(np.einsum("ji,njk->nik", Lc, Gk - G0), ord=2, axis=(1, 2))
         return num / np.linalg.norm(z, axis=1)
 
-    nu = np.column_stack([rng.uniform(*s.surge, n), rng.uniform(-s.sway_max, s.sway_max, n),
-                          rng.uniform(-s.yaw_rate_max, s.yaw_rate_max, n)])
+    nu = _velocity_samples(s, n, rng)
     fb = _force_samples(model, s, n, rng)
     z = rng.normal(size=(n, NX))
     z *= (delta_bar * rng.uniform(0.01, 1.0, n) / np.linalg.norm(z, axis=1))[:, None]
@@ -346,8 +355,7 @@ def lipschitz_B(em: ErrorModel, model: VesselModel, s: DesignSettings, P: np.nda
 def _G_max(em: ErrorModel, model: VesselModel, s: DesignSettings, P: np.ndarray,
            thetas: np.ndarray, n: int = 4000) -> float:
     rng = np.random.default_rng(s.seed + 13)
-    nu = np.column_stack([rng.uniform(*s.surge, n), rng.uniform(-s.sway_max, s.sway_max, n),
-                          rng.uniform(-s.yaw_rate_max, s.yaw_rate_max, n)])
+    nu = _velocity_samples(s, n, rng)
     fb = _force_samples(model, s, n, rng)
     th = thetas[rng.integers(0, len(thetas), n)]
     G = _frame_G(em, nu, np.zeros((n, NX)), fb, th)
@@ -445,8 +453,6 @@ def design_tube(model: VesselModel, s: DesignSettings | None = None,
     gv = float(contraction_factors(P, K, VA, VB).max())
     L_B, linfo = lipschitz_B(em, model, s, P, K, delta_bar, thetas)
     c_B = float(np.sqrt(NTHETA))
-    from seaway.planning.rampc.lmis import lmi_min_eigenvalues
-
     lmin = float(lmi_min_eigenvalues(sol, A, B, data.x_scale).min())
     info = {"samples": int(len(A)), "grid_points": int(len(g)), "solver": sol.solver,
             "status": sol.status, "candidates": [
