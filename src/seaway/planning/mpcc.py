@@ -73,6 +73,24 @@ def _shift(Z: np.ndarray, U: np.ndarray, frac: float) -> tuple[np.ndarray, np.nd
 FLOOR_SCALE = 5.0      # m/rad: one degree of heading floor ~ 0.09 m of half-space
 
 
+@dataclass
+class StepData:
+    """What :meth:`MPCCPlanner._prepare` hands to the solve: the initial stage, the
+    shifted previous plan, the constraint data and the cost parameters of one step."""
+
+    z0: np.ndarray
+    Zs: np.ndarray
+    Us: np.ndarray
+    hs: Halfspaces
+    cols: list[int]
+    L: np.ndarray                 # (N, n, 3) pose-constraint coefficients, stages 1..N
+    lv: np.ndarray                # (N, n)
+    floor: np.ndarray | None
+    q_u: float
+    ref: np.ndarray               # (4, N + 1) path reference
+    shift: int                    # whole stages per control period (0 if not whole)
+
+
 def _column_name(ships: tuple, hs: Halfspaces, c: int) -> str:
     name = ships[hs.ship[c]].name
     return name if c < len(ships) else f"{name} (Rule 8.b)"
@@ -171,7 +189,9 @@ class MPCCPlanner:
         return np.vstack([pts[:, 0], pts[:, 1], self.path.tangent_angles(sc), sc])
 
     # -- the control step ------------------------------------------------------------
-    def step(self, obs: Observation) -> ControlOutput:
+    def _prepare(self, obs: Observation) -> StepData:
+        """Everything of a step before the solve (Algorithm 1): s, roles, the shifted
+        plan, the half-spaces and heading floor, q_u and the path reference."""
         y = np.asarray(obs.y, dtype=float)
         dk, m = self.prob.size.dk_s, self.prob.m
         self._s = self.path.closest(y[:2], self._s)
@@ -216,13 +236,23 @@ class MPCCPlanner:
         w = self.cfg.weights
         q_of = {Role.STAND_ON: w.q_u_so, Role.GIVE_WAY: w.q_u_gw, Role.EMERGENCY: w.q_u_em}
         q_u = min((q_of[r] for r in self.roles.values()), default=w.q_u_so)
-
-        ref = self._path_reference(Zs[:, 6])
-        az = self._azimuth_cost(obs.health.reconfigure)
-        p = self.prob.parameters(self.theta, self.u_ref, q_u, ref, L, lv, az)
-        lbw, ubw = self.prob.bounds(z0)
         shift = int(round(self.dt / dk)) if abs(self.dt / dk - round(self.dt / dk)) < 1e-9 else 0
-        warm = WarmStart(self.prob.pack(Zs, Us), *self.prob.shift_duals(*self._duals, shift))
+        return StepData(z0=z0, Zs=Zs, Us=Us, hs=hs, cols=cols, L=L, lv=lv, floor=floor,
+                        q_u=q_u, ref=self._path_reference(Zs[:, 6]), shift=shift)
+
+    def _extras(self, obs: Observation, sd: StepData, Z: np.ndarray) -> dict:
+        return {"plan_xy": Z[:, :2].copy(), "plan_psi": Z[:, 2].copy(),
+                "heading_floor": sd.floor,
+                "halfspaces": {_column_name(obs.obstacles, sd.hs, c): np.column_stack(
+                    [sd.hs.L[1:, c], sd.hs.l[1:, c]]) for c in sd.cols}}
+
+    def step(self, obs: Observation) -> ControlOutput:
+        sd = self._prepare(obs)
+        z0, Zs, Us, L, q_u = sd.z0, sd.Zs, sd.Us, sd.L, sd.q_u
+        az = self._azimuth_cost(obs.health.reconfigure)
+        p = self.prob.parameters(self.theta, self.u_ref, q_u, sd.ref, L, sd.lv, az)
+        lbw, ubw = self.prob.bounds(z0)
+        warm = WarmStart(self.prob.pack(Zs, Us), *self.prob.shift_duals(*self._duals, sd.shift))
         res: PlanResult = self.backend.solve(p, lbw, ubw, warm)
         if res.status is not SolveStatus.OK:
             self.failures += 1             # counted: failed, or relaxed (constraints violated)
@@ -239,16 +269,13 @@ class MPCCPlanner:
         log_row = {"solve_ms": res.solve_ms, "iterations": float(res.iterations),
                    "reconfigured": float(az[1] > 0.0 or az[4] > 0.0),
                    "q_u": q_u, "n_constrained": float(L.shape[1]),
-                   "n_ships_constrained": float(len({int(hs.ship[c]) for c in cols})),
+                   "n_ships_constrained": float(len({int(sd.hs.ship[c]) for c in sd.cols})),
                    "cost": res.cost,
                    "violation": res.max_violation, "s": self._s,
                    "failures": float(self.failures),
                    "slack": float(getattr(self.backend, "max_slack", 0.0))}
         status = str(res.status)
-        extras = {"plan_xy": Z[:, :2].copy(), "plan_psi": Z[:, 2].copy(),
-                  "heading_floor": floor,
-                  "halfspaces": {_column_name(obs.obstacles, hs, c): np.column_stack(
-                      [hs.L[1:, c], hs.l[1:, c]]) for c in cols}}
+        extras = self._extras(obs, sd, Z)
         return ControlOutput(u=u_cmd, roles=dict(self.roles), log=log_row, status=status,
                              extras=extras)
 
