@@ -7,20 +7,12 @@ from seaway.planning.rampc import design as tube
 from seaway.planning.rampc.forces import force_box
 from seaway.planning.rampc.linearization import frame_error, frame_rotation
 
-SMALL = tube.DesignSettings(grid_points=6, validation_points=300, lipschitz_samples=300,
-                         rho_candidates=(0.97, 0.99), cutting_rounds=3)
-
 
 @pytest.fixture(scope="module")
-def design(model):
-    return tube.design_tube(model, SMALL)
-
-
-@pytest.fixture(scope="module")
-def em(model):
+def em(model, design):
     from seaway.planning.rampc.linearization import error_model
 
-    return error_model(model, SMALL.dt_s, SMALL.substeps)
+    return error_model(model, design.settings.dt_s, design.settings.substeps)
 
 
 def test_lmis_hold_at_every_grid_point(design, model, em):
@@ -28,8 +20,8 @@ def test_lmis_hold_at_every_grid_point(design, model, em):
     assert design.grid_contraction <= design.rho * (1 + 1e-6)
     assert design.validation_contraction <= design.rho * (1 + 1e-3)
     # recomputed here from the grid itself, not read from the design
-    g = tube.grid(model, SMALL, SMALL.grid_points, SMALL.seed)
-    A, B = tube.jacobian_samples(em, g, np.array(SMALL.theta_vertices))
+    g = tube.grid(model, design.settings, design.settings.grid_points, design.settings.seed)
+    A, B = tube.jacobian_samples(em, g, np.array(design.settings.theta_vertices))
     from seaway.planning.rampc.lmis import contraction_factors
 
     assert contraction_factors(design.P, design.K, A, B).max() <= design.rho * (1 + 1e-6)
@@ -57,7 +49,7 @@ def test_disturbance_and_noise_norms(design):
     T = frame_rotation(rng.uniform(-np.pi, np.pi, 4000))
     dd = np.einsum("nij,nj->ni", T, d)
     assert np.sqrt(np.einsum("ni,ij,nj->n", dd, design.P, dd)).max() <= design.d_bar
-    n = rng.uniform(-1, 1, (4000, 6)) * np.array(SMALL.noise)
+    n = rng.uniform(-1, 1, (4000, 6)) * np.array(design.settings.noise)
     nn = np.einsum("nij,nj->ni", T, n)
     assert np.sqrt(np.einsum("ni,ij,nj->n", nn, design.P, nn)).max() <= design.n_bar
     assert design.d_bar > 0.9 * np.sqrt(design.d_box @ design.P @ design.d_box) * 0.5
@@ -70,7 +62,7 @@ def test_tube_bounds_sampled_perturbed_trajectories(design, model, em):
     (the contraction is certified at every theta of the fault set, so no L_B term)."""
     from seaway.planning.rampc.linearization import error_model
 
-    plant = error_model(model, SMALL.dt_s, SMALL.plant_substeps)
+    plant = error_model(model, design.settings.dt_s, design.settings.plant_substeps)
     rng = np.random.default_rng(2)
     th_bar, eta = np.full(3, 0.9), 0.1
     Af, bf = force_box(model.params)
@@ -87,9 +79,9 @@ def test_tube_bounds_sampled_perturbed_trajectories(design, model, em):
         for _k in range(N):
             e = frame_error(x, x_bar)[0]
             assert np.sqrt(e @ design.P @ e) <= delta + 1e-9
-            assert abs(x[5]) < SMALL.yaw_rate_max and abs(x[4]) < SMALL.sway_max
+            assert abs(x[5]) < design.settings.yaw_rate_max and abs(x[4]) < design.settings.sway_max
             f = f_bar + design.K @ e
-            d = rng.uniform(-1, 1, 6) * np.array(SMALL.disturbance)
+            d = rng.uniform(-1, 1, 6) * np.array(design.settings.disturbance)
             x = np.asarray(plant.step(x, f, theta)).ravel() + d
             Gt = tube._frame_G(em, x_bar[None, 3:], np.zeros((1, 6)), f_bar[None], th_bar[None])
             w = design.mixed_uncertainty(design.G_norm(Gt)[0], eta)
@@ -103,14 +95,14 @@ def test_tube_bounds_sampled_perturbed_trajectories(design, model, em):
 
 def test_cached_design_round_trips(model, tmp_path, monkeypatch, design):
     monkeypatch.setenv("SEAWAY_CACHE", str(tmp_path))
-    path = tube.design_path(model, SMALL)
+    path = tube.design_path(model, design.settings)
     path.parent.mkdir(parents=True)
     import json
 
     path.write_text(json.dumps(design.to_json()))
-    again = tube.load_or_design(model, SMALL)          # read, not recomputed
+    again = tube.load_or_design(model, design.settings)          # read, not recomputed
     np.testing.assert_array_equal(again.P, design.P)
-    assert again.rho == design.rho and again.settings == SMALL
+    assert again.rho == design.rho and again.settings == design.settings
     assert again.row_names == design.row_names
 
 

@@ -48,7 +48,7 @@ from scipy.stats import qmc
 from tqdm import tqdm
 
 from seaway.codegen import cache_dir
-from seaway.planning.rampc.forces import NF, force_box
+from seaway.planning.rampc.forces import FORCE_THRUSTER, NF, force_box
 from seaway.planning.rampc.linearization import (
     GRID_NAMES,
     ErrorModel,
@@ -66,7 +66,7 @@ from seaway.vessel.model import NTHETA, NX, VesselModel
 
 log = logging.getLogger(__name__)
 
-DESIGN_VERSION = 1
+DESIGN_VERSION = 2
 #: vertices of the worst single-fault set Theta_0 of (6.4): {theta in [0,1]^3 | sum >= 2}
 SINGLE_FAULT_VERTICES = ((1.0, 1.0, 1.0), (0.0, 1.0, 1.0), (1.0, 0.0, 1.0), (1.0, 1.0, 0.0))
 CH5_DISTURBANCE = (0.02, 0.03, 0.003, 0.02, 0.03, 0.01)
@@ -98,6 +98,7 @@ class DesignSettings:
     cutting_points: int = 20              # violators added to the grid per round
     c_o: float = 1.0                      # weight of eps_o^2 (times 1 / range^2 = 1 m^-2)
     c_psi: float = 1.0
+    fault_force_N: float = 0.0            # shape P for losing this much force (0: D only)
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -133,6 +134,8 @@ class TubeDesign:
     eps_psi: float
     d_box: np.ndarray             # disturbance box + model mismatch, per state
     d_bar: float                  # (6.24)
+    curv_bar: float               # curvature in theta, P norm per unit ||theta - theta_bar||^2
+    curv_fault: float             # ... for theta_bar = 1 and a single fault (contingency)
     n_bar: float                  # noise in the P norm: the initial tube
     c_B: float
     eta_0: float
@@ -149,23 +152,23 @@ class TubeDesign:
     @property
     def w_bar(self) -> float:
         """An upper bound of the mixed uncertainty (6.7h) at eta_0 and delta_bar."""
-        return self.d_bar + self.eta_0 * self.c_B * self.G_max
+        return self.d_bar + self.eta_0 * self.c_B * self.G_max + self.curv_bar * self.eta_0 ** 2
 
     def mixed_uncertainty(self, G_norm: float | np.ndarray, eta: float,
                           delta: float | np.ndarray = 0.0,
                           lipschitz: bool = False) -> float | np.ndarray:
-        """The mixed-uncertainty bound w of (6.22)-(6.25).
+        """The mixed-uncertainty bound w of (6.22)-(6.25), for theta in theta_bar + eta B_inf.
 
-        Default: d_bar + eta c_B ||G(x_bar, u_bar)||_P, from the split
+        Default: d_bar + eta c_B ||G(x_bar, u_bar)||_P + curv_bar eta^2, from the split
         x+ - x_bar+ = [F(x, kappa, theta) - F(x_bar, u_bar, theta)]
         + [F(x_bar, u_bar, theta) - F(x_bar, u_bar, theta_bar)] + d: the first bracket
         contracts by rho because the LMI holds at the *true* theta (every vertex of the
-        fault set, hence its hull), the second is G(x_bar, u_bar)(theta - theta_bar).
-        ``lipschitz=True`` adds the chapter's eta L_B delta (6.22)/(6.25), which comes from
-        splitting at theta_bar instead and is needed only when the contraction holds at
-        theta_bar alone; with L_B of this design, rho + eta L_B >= 1 already at
-        eta = (1 - rho) / L_B (docs/rampc.md)."""
-        w = self.d_bar + eta * self.c_B * np.asarray(G_norm)
+        fault set, hence its hull), the second is G(x_bar, u_bar)(theta - theta_bar) plus
+        the step's curvature in theta. ``lipschitz=True`` adds the chapter's eta L_B delta
+        (6.22)/(6.25), which comes from splitting at theta_bar instead and is needed only
+        when the contraction holds at theta_bar alone; with L_B of this design,
+        rho + eta L_B >= 1 already at eta = (1 - rho) / L_B (docs/rampc.md)."""
+        w = self.d_bar + eta * self.c_B * np.asarray(G_norm) + self.curv_bar * eta ** 2
         if lipschitz:
             w = w + eta * self.L_B * np.asarray(delta)
         return w
@@ -285,23 +288,54 @@ def rotated_box_norm(P: np.ndarray, box: np.ndarray, n_psi: int = 720) -> float:
 
 
 def model_mismatch(model: VesselModel, em: ErrorModel, s: DesignSettings,
-                   n: int = 4000) -> np.ndarray:
-    """Per-state bound of what the nominal step leaves out, added to D: the plant's finer
-    RK4 (``plant_substeps``) and the curvature of the RK4 step in theta,
-    F(x, f, theta) - F(x, f, theta_bar) - G(x, f, theta_bar)(theta - theta_bar), sampled
-    over the region (theta, theta_bar in [0, 1]^3), times a safety factor of 2."""
+                   n: int = 4000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What the nominal step leaves out, sampled over the region, times a safety factor 2:
+
+    - ``substep``: per state, the plant's finer RK4 (``plant_substeps``) against the
+      nominal's; added to D;
+    - ``curvature``: per state and per unit of ||theta - theta_bar||_inf^2, the curvature
+      of the RK4 step in theta, F(x, f, theta) - F(x, f, theta_bar) - G(x, f, theta_bar)
+      (theta - theta_bar), with theta a single fault (6.4) and theta_bar anywhere in
+      [0, 1]^3. It is second order in the parameter error, so it enters w scaled by the
+      plan's eta^2 (TubeDesign.mixed_uncertainty) instead of as a constant in D;
+    - ``fault_curvature``: the same for theta_bar = (1, 1, 1) and theta a single fault (the
+      contingency plan's case), absolute."""
     rng = np.random.default_rng(s.seed + 7)
     x = np.column_stack([np.zeros(n), np.zeros(n), rng.uniform(-np.pi, np.pi, n),
                          _velocity_samples(s, n, rng)])
     f = _force_samples(model, s, n, rng)
-    th = rng.uniform(0, 1, (n, NTHETA))
+    th = np.ones((n, NTHETA))
+    th[np.arange(n), rng.integers(0, NTHETA, n)] = rng.uniform(0, 1, n)
     tb = rng.uniform(0, 1, (n, NTHETA))
     Gb = em.G_many(x, f, tb)
     curv = em.steps(x, f, th) - em.steps(x, f, tb) - np.einsum("nij,nj->ni", Gb, th - tb)
+    dinf2 = np.maximum(np.abs(th - tb).max(axis=1), 1e-3) ** 2
     fine = error_model(model, s.dt_s, s.plant_substeps) if s.plant_substeps != s.substeps \
         else em
     sub = fine.steps(x, f, th) - em.steps(x, f, th)
-    return 2.0 * (np.abs(curv).max(axis=0) + np.abs(sub).max(axis=0))
+    # the contingency plan's case: theta_bar = (1, 1, 1), theta a single fault
+    one = np.ones((n, NTHETA))
+    G1 = em.G_many(x, f, one)
+    c1 = em.steps(x, f, th) - em.steps(x, f, one) - np.einsum("nij,nj->ni", G1, th - one)
+    return (2.0 * np.abs(sub).max(axis=0), 2.0 * (np.abs(curv) / dinf2[:, None]).max(axis=0),
+            2.0 * np.abs(c1).max(axis=0))
+
+
+def fault_vertices(em: ErrorModel, s: DesignSettings) -> np.ndarray:
+    """The one-step effect of losing ``fault_force_N`` of one force component at cruise
+    (surge 0.8 m/s), one row per component: column theta_i of dF/dtheta for
+    f = fault_force_N e_j. The SDP's scale condition ||v||_P <= 1 is imposed on these as
+    on the disturbance vertices, so that P is shaped for the contingency plan's
+    parametric uncertainty as well as for D (docs/rampc.md)."""
+    if s.fault_force_N <= 0:
+        return np.zeros((0, NX))
+    x = np.array([[0.0, 0.0, 0.0, 0.8, 0.0, 0.0]])
+    out = []
+    for j in range(NF):
+        f = np.zeros((1, NF))
+        f[0, j] = s.fault_force_N
+        out.append(em.G_many(x, f, np.ones((1, NTHETA)))[0][:, FORCE_THRUSTER[j]])
+    return np.array(out)
 
 
 def _frame_G(em: ErrorModel, nu: np.ndarray, e: np.ndarray, f: np.ndarray,
@@ -376,9 +410,12 @@ def design_tube(model: VesselModel, s: DesignSettings | None = None,
     L_s, l_s, names = operating_polytope(model, s)
     # Z's rows act on (x, f) with l_s on the right; (6.8d) needs L_j [X; Y] for the error
     # (the constant part is the nominal's), and the weights c_j = 1 (rows scaled to range 1)
-    mism = model_mismatch(model, em, s)
+    mism, curv_box, fault_curv = model_mismatch(model, em, s)
     d_box = np.asarray(s.disturbance, float) + mism
     dv = np.array(list(itertools.product(*[(-b, b) for b in np.maximum(d_box, 1e-9)])))
+    fv = fault_vertices(em, s)
+    if len(fv):
+        dv = np.vstack([dv, fv, -fv])
     p = model.params
     data = SdpData(A=A, B=B, L_s=L_s, c_s=np.ones(len(l_s)), C=np.eye(NX)[:2], c_o=s.c_o,
                    c_psi=s.c_psi, d_vertices=dv, x_scale=np.maximum(d_box, 1e-6),
@@ -457,10 +494,14 @@ def design_tube(model: VesselModel, s: DesignSettings | None = None,
     info = {"samples": int(len(A)), "grid_points": int(len(g)), "solver": sol.solver,
             "status": sol.status, "candidates": [
                 {"rho": r, "merit": sc[0], "d_bar": sc[1]} for sc, r, _ in scored],
-            "lipschitz": linfo, "cutting_planes": rounds, "model_mismatch": mism.tolist()}
+            "lipschitz": linfo, "cutting_planes": rounds, "model_mismatch": mism.tolist(),
+            "curvature_box": curv_box.tolist(), "fault_curvature_box": fault_curv.tolist()}
     return TubeDesign(settings=s, rho=float(rho), rho_min=float(rho_min), P=P, K=K, L_s=L_s,
                       l_s=l_s, row_names=names, eps_s=eps, eps_o=eps_o, eps_psi=eps_psi,
-                      d_box=d_box, d_bar=float(d_bar), n_bar=float(nb), c_B=c_B, eta_0=0.5,
+                      d_box=d_box, d_bar=float(d_bar),
+                      curv_bar=float(rotated_box_norm(P, curv_box)),
+                      curv_fault=float(rotated_box_norm(P, fault_curv)), n_bar=float(nb),
+                      c_B=c_B, eta_0=0.5,
                       L_B=float(c_B * L_B), L_B_rho=0.0,
                       G_max=_G_max(em, model, s, P, thetas), delta_bar=float(delta_bar),
                       grid_contraction=gc, validation_contraction=gv, lmi_min_eig=lmin,

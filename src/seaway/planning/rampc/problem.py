@@ -1,0 +1,246 @@
+"""The contingency RAMPC problem (6.7) as CasADi expressions, in the force inputs.
+
+Two plans, primary (a) and contingency (c), each with states z_k = (x_k, s_k) for
+k = 0..N (s the path parameter of chapter 3, (3.8)), force inputs f_k (forces.py) for
+k = 0..N-1, the scalar tube delta_k (k = 0..N) and the mixed uncertainty w_k
+(k = 0..N-1). Decision vector: [Z_a, F_a, delta_a, w_a, Z_c, F_c, delta_c, w_c].
+
+Constraints, for each plan (a with theta_bar_t and the FPS box half-widths eta_t; c with
+theta_bar = (1, 1, 1) and the single-fault set (6.4)):
+
+- (6.7b) z_0 = (y_t, s_t) and delta_0 = n_bar_P (the measured state differs from the
+  true one by the noise; set through the variable bounds);
+- (6.7c) x_{k+1} = F(x_k, f_k, theta_bar) (RK4 of the force-input dynamics),
+  s_{k+1} = s_k + u_k dk;
+- (6.7d) delta_{k+1} = rho delta_k + w_k;
+- (6.7e) w_k >= d_bar + sum_i eta_i ||G~_i(x_k, f_k)||_P for the primary plan (the exact
+  bound of ||G (theta - theta_bar)||_P over the box theta_bar +- eta, tighter than
+  eta c_B ||G||_P of (6.23)); for the contingency plan, with theta = 1 - l and the loss l
+  in the simplex {l >= 0, sum l <= 1} (exactly Theta_0 of (6.4)), the convex bound is
+  attained at a vertex: w_k >= d_bar + ||G~_i||_P for i = l, r, b. Both add the step's
+  curvature in theta, curv_bar max(eta)^2 (curv_fault, for theta_bar = 1 and a single
+  fault, in the contingency plan). G~_i is column i of
+  dF/dtheta with its position rows turned into the next nominal frame. No L_B delta term:
+  TubeDesign.mixed_uncertainty explains why;
+- (6.7f) the rows of Z (velocities at k = 1..N, forces at k = 0..N-1):
+  L_j [x; f] + eps_j delta_k <= l_j;
+- (6.7g) the rule half-spaces (and heading floor) of chapter 3 at k = 1..N, the same data
+  for both plans: a_xy . p_k + a_psi psi_k - b + (eps_o |a_xy| + eps_psi |a_psi|) delta_k <= 0;
+- (6.7h) 0 <= delta_k <= delta_bar, 0 <= w_k <= w_bar (bounds);
+- (6.7j) f_0^a = f_0^c.
+
+Cost (6.7a): the chapter-3 path-following cost (3.3) on the primary plan, with the input
+term q_thrust |f|^2 + q_lateral (Fy_l^2 + Fy_r^2) in place of the thrust and azimuth
+weights (q_lateral = q_azimuth / 16, the azimuth weight at 4 N of forward thrust, since
+alpha ~ Fy / Fx); the contingency plan's cost is the same scaled by
+``contingency_weight`` (section 6.4: small). The terminal ingredients (6.39)-(6.41) are
+not imposed (docs/rampc.md: no steady state to build them around when following a path).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from seaway.planning.problem import HS, NA, NZ, MPCCWeights, ProblemSize
+from seaway.planning.rampc.design import TubeDesign
+from seaway.planning.rampc.forces import NF, force_box
+from seaway.planning.rampc.linearization import error_model
+from seaway.vessel.model import NTHETA, NX, VesselModel
+
+PLANS = ("primary", "contingency")
+SMOOTH = 1e-3      # P units: smoothing of the norm in (6.7e)
+
+
+@dataclass(frozen=True)
+class RAMPCWeights:
+    contingency_weight: float = 0.01
+    q_lateral: float = MPCCWeights.q_azimuth / 16.0
+
+
+class RAMPCProblem:
+    """Symbolic problem (6.7): variables w, parameters p, cost, constraints g, bounds."""
+
+    def __init__(self, model: VesselModel, size: ProblemSize, weights: MPCCWeights,
+                 design: TubeDesign, rweights: RAMPCWeights | None = None) -> None:
+        self.model, self.size, self.weights, self.design = model, size, weights, design
+        self.rweights = rweights or RAMPCWeights()
+        N, m, dk = size.horizon, size.max_ships, size.dk_s
+        self.N, self.m = N, m
+        if abs(design.settings.dt_s - dk) > 1e-12:
+            raise ValueError(f"the tube design is for dt = {design.settings.dt_s} s, the "
+                             f"planner's step is {dk} s")
+        em = error_model(model, dk, design.settings.substeps)
+        P = ca.DM(design.P)
+
+        # parameters: theta_bar (3), eta (3), u_ref, q_u, path reference, half-spaces
+        self.n_p = 2 * NTHETA + 2 + 4 * (N + 1) + HS * m * N
+        p = ca.SX.sym("p", self.n_p)
+        th_bar, eta, u_ref, q_u = p[0:3], p[3:6], p[6], p[7]
+        r0 = 8
+        ref = ca.reshape(p[r0:r0 + 4 * (N + 1)], 4, N + 1)
+        off = r0 + 4 * (N + 1)
+        hs = ca.reshape(p[off:off + HS * m * N], HS * m, N)
+        self.p_slices = {"theta": slice(0, 3), "eta": slice(3, 6), "u_ref": 6, "q_u": 7,
+                         "ref": slice(r0, off), "hs": slice(off, off + HS * m * N)}
+
+        # one plan's block of the decision vector
+        self.block = (N + 1) * NZ + N * NF + (N + 1) + N
+        self.n_w = 2 * self.block
+        wv = ca.SX.sym("w", self.n_w)
+        Af, bf = force_box(model.params, forward_deg=design.settings.forward_deg,
+                           reverse=design.settings.reverse)
+        Ls, ls, eps = design.L_s, design.l_s, design.eps_s
+        state_rows = [j for j in range(len(ls)) if not np.any(Ls[j, NX:])]
+        force_rows = [j for j in range(len(ls)) if not np.any(Ls[j, :NX])]
+        w_ = weights
+        rw = self.rweights
+
+        def stage_cost(z, f, r, scale):
+            dx = z[0] - (r[0] + ca.cos(r[2]) * (z[NX] - r[3]))
+            dy = z[1] - (r[1] + ca.sin(r[2]) * (z[NX] - r[3]))
+            e_l = -(ca.cos(r[2]) * dx + ca.sin(r[2]) * dy)           # (3.10)
+            e_c = ca.sin(r[2]) * dx - ca.cos(r[2]) * dy              # (3.11)
+            c = (w_.q_el * e_l ** 2 + w_.q_ec * e_c ** 2 + q_u * (z[3] - u_ref) ** 2
+                 + w_.q_v * z[4] ** 2)
+            if f is not None:
+                c += w_.q_thrust * ca.sumsqr(f) + rw.q_lateral * (f[1] ** 2 + f[3] ** 2)
+            return scale * c
+
+        cost = 0
+        g, lbg, ubg = [], [], []
+        labels: list[str] = []
+
+        def tag(name: str) -> None:
+            labels.extend([name] * (len(lbg) - len(labels)))
+        self.index: dict[str, dict[str, np.ndarray]] = {}
+        F0 = []
+        for b, plan in enumerate(PLANS):
+            base = b * self.block
+            iz = base + np.arange((N + 1) * NZ).reshape(N + 1, NZ)
+            i_f = base + (N + 1) * NZ + np.arange(N * NF).reshape(N, NF)
+            i_d = base + (N + 1) * NZ + N * NF + np.arange(N + 1)
+            i_w = i_d[-1] + 1 + np.arange(N)
+            self.index[plan] = {"z": iz, "f": i_f, "delta": i_d, "w": i_w}
+            Z = [wv[iz[k]] for k in range(N + 1)]
+            Fk = [wv[i_f[k]] for k in range(N)]
+            D = [wv[i_d[k]] for k in range(N + 1)]
+            W = [wv[i_w[k]] for k in range(N)]
+            F0.append(Fk[0])
+            theta = th_bar if plan == "primary" else ca.DM.ones(NTHETA)
+            scale = 1.0 if plan == "primary" else rw.contingency_weight
+            for k in range(N):
+                x, f = Z[k][:NX], Fk[k]
+                cost += stage_cost(Z[k], f, ref[:, k], scale)
+                xn = em.step(x, f, theta)
+                g += [ca.vertcat(xn, Z[k][NX] + Z[k][3] * dk) - Z[k + 1]]
+                lbg += [0.0] * NZ
+                ubg += [0.0] * NZ
+                tag(f"{plan} dynamics {k}")
+                g += [D[k + 1] - design.rho * D[k] - W[k]]          # (6.7d)
+                lbg += [0.0]
+                ubg += [0.0]
+                tag(f"{plan} tube {k}")
+                # (6.7e): columns of dF/dtheta, position rows in the next nominal frame
+                G = em.G(x, f, theta)
+                c, s = ca.cos(Z[k + 1][2]), ca.sin(Z[k + 1][2])
+                rot = ca.vertcat(ca.horzcat(c, s), ca.horzcat(-s, c))
+                Gt = ca.vertcat(rot @ G[0:2, :], G[2:, :])
+                # smoothed at G = 0 (zero force): sqrt(q + s^2) <= ||G_i||_P + s, so the
+                # bound only gets more conservative, by SMOOTH
+                norms = [ca.sqrt(ca.bilin(P, Gt[:, i], Gt[:, i]) + SMOOTH ** 2)
+                         for i in range(NTHETA)]
+                if plan == "primary":
+                    g += [W[k] - design.d_bar - sum(eta[i] * norms[i] for i in range(NTHETA))
+                          - design.curv_bar * ca.mmax(eta) ** 2]
+                    lbg += [0.0]
+                    ubg += [np.inf]
+                else:
+                    g += [W[k] - design.d_bar - design.curv_fault - norms[i]
+                          for i in range(NTHETA)]
+                    lbg += [0.0] * NTHETA
+                    ubg += [np.inf] * NTHETA
+                tag(f"{plan} w bound {k}")
+                # (6.7f): force rows with delta_k
+                for j in force_rows:
+                    g += [ca.dot(ca.DM(Ls[j, NX:]), f) + eps[j] * D[k] - ls[j]]
+                    lbg += [-np.inf]
+                    ubg += [0.0]
+                    tag(f"{plan} force row {j} {k}")
+            cost += stage_cost(Z[N], None, ref[:, N], scale)
+            for k in range(1, N + 1):
+                for j in state_rows:                                  # (6.7f): velocities
+                    g += [ca.dot(ca.DM(Ls[j, :NX]), Z[k][:NX]) + eps[j] * D[k] - ls[j]]
+                    lbg += [-np.inf]
+                    ubg += [0.0]
+                    tag(f"{plan} velocity row {j} {k}")
+                for i in range(m):                                    # (6.7g)
+                    a = hs[HS * i:HS * i + NA, k - 1]
+                    tight = design.eps_o * ca.sqrt(a[0] ** 2 + a[1] ** 2 + 1e-12) \
+                        + design.eps_psi * ca.fabs(a[2])
+                    g += [a[0] * Z[k][0] + a[1] * Z[k][1] + a[2] * Z[k][2]
+                          - hs[HS * i + NA, k - 1] + tight * D[k]]
+                    lbg += [-np.inf]
+                    ubg += [0.0]
+                    tag(f"{plan} half-space {i} {k}")
+        g += [F0[0] - F0[1]]                                          # (6.7j)
+        lbg += [0.0] * NF
+        ubg += [0.0] * NF
+        tag("shared first input")
+        self.g_labels = labels
+        self.w, self.p, self.cost = wv, p, cost
+        self.g = ca.vertcat(*g)
+        self.lbg, self.ubg = np.array(lbg, float), np.array(ubg, float)
+        self._lbw = np.full(self.n_w, -np.inf)
+        self._ubw = np.full(self.n_w, np.inf)
+        for plan in PLANS:
+            ix = self.index[plan]
+            self._lbw[ix["delta"]], self._ubw[ix["delta"]] = 0.0, design.delta_bar
+            # (6.7h): w_bar large enough for both plans (primary: eta <= 1 per axis)
+            self._lbw[ix["w"]], self._ubw[ix["w"]] = 0.0, (
+                design.d_bar + design.c_B * design.G_max + max(design.curv_bar, design.curv_fault))
+        self.force_polytope = (Af, bf)
+
+    # -- numeric helpers -----------------------------------------------------------------
+    def bounds(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Variable bounds with z_0 = z0 and delta_0 = n_bar_P in both plans (6.7b)."""
+        lb, ub = self._lbw.copy(), self._ubw.copy()
+        for plan in PLANS:
+            ix = self.index[plan]
+            lb[ix["z"][0]] = ub[ix["z"][0]] = z0
+            d0 = min(self.design.n_bar, self.design.delta_bar)
+            lb[ix["delta"][0]] = ub[ix["delta"][0]] = d0
+        return lb, ub
+
+    def parameters(self, theta_bar: np.ndarray, eta: np.ndarray, u_ref: float, q_u: float,
+                   ref: np.ndarray, L: np.ndarray, l: np.ndarray) -> np.ndarray:
+        """Pack p; ``eta`` the per-axis half-widths of the FPS box; ``L`` (N, n, 3), ``l`` (N, n)
+        the chapter-3 pose constraints of stages 1..N (as MPCCProblem.parameters)."""
+        N, m = self.N, self.m
+        n = L.shape[1]
+        if n > m:
+            raise ValueError(f"{n} constraint slots needed, the planner has max_ships = {m}")
+        hs = np.zeros((N, m, HS))
+        hs[:, :, NA] = 1.0
+        hs[:, :n, :L.shape[2]] = L
+        hs[:, :n, NA] = l
+        p = np.empty(self.n_p)
+        p[0:3] = theta_bar
+        p[3:6] = eta
+        p[6], p[7] = u_ref, q_u
+        p[self.p_slices["ref"]] = np.asarray(ref, dtype=float).T.ravel()
+        p[self.p_slices["hs"]] = hs.reshape(N, HS * m).ravel()
+        return p
+
+    def unpack(self, w: np.ndarray, plan: str = "primary") -> dict[str, np.ndarray]:
+        ix = self.index[plan]
+        return {k: w[v] for k, v in ix.items()}
+
+    def pack(self, plans: dict[str, dict[str, np.ndarray]]) -> np.ndarray:
+        w = np.zeros(self.n_w)
+        for plan, vals in plans.items():
+            for k, v in vals.items():
+                w[self.index[plan][k]] = v
+        return w
