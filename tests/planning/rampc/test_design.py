@@ -84,7 +84,8 @@ def test_tube_bounds_sampled_perturbed_trajectories(design, model, em):
             d = rng.uniform(-1, 1, 6) * np.array(design.settings.disturbance)
             x = np.asarray(plant.step(x, f, theta)).ravel() + d
             Gt = tube._frame_G(em, x_bar[None, 3:], np.zeros((1, 6)), f_bar[None], th_bar[None])
-            w = design.mixed_uncertainty(design.G_norm(Gt)[0], eta)
+            w = design.mixed_uncertainty(design.G_norm(Gt)[0], eta,
+                                         force=float(np.linalg.norm(f_bar)))
             delta = design.rho * delta + float(w)
             x_bar = np.asarray(em.step(x_bar, f_bar, th_bar)).ravel()
             # the hull is directionally unstable: the nominal inputs hold its heading

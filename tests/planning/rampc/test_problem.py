@@ -63,10 +63,11 @@ def test_plans_satisfy_the_tube_conditions(solved, model, quiet_design):
             assert D[k + 1] == pytest.approx(d.rho * D[k] + W[k], abs=1e-6)  # (6.7d)
             norms = np.linalg.norm(Lc.T @ _frame_G(em, Z[k, :6], F[k], th, Z[k + 1, 2]),
                                    axis=0)
+            fn = np.linalg.norm(F[k])
             if plan == "primary":
-                bound = d.d_bar + eta @ norms + d.curv_bar * eta.max() ** 2
+                bound = d.d_bar + eta @ norms + d.curv_bar * eta.max() ** 2 * fn
             else:
-                bound = d.d_bar + d.curv_fault + norms.max()
+                bound = d.d_bar + d.curv_fault * fn + norms.max()
             assert W[k] >= bound - 1e-6                                    # (6.7e)
             for j in force_rows:                                           # (6.7f)
                 assert d.L_s[j, 6:] @ F[k] + d.eps_s[j] * D[k] <= d.l_s[j] + 1e-6

@@ -66,7 +66,7 @@ from seaway.vessel.model import NTHETA, NX, VesselModel
 
 log = logging.getLogger(__name__)
 
-DESIGN_VERSION = 2
+DESIGN_VERSION = 3
 #: vertices of the worst single-fault set Theta_0 of (6.4): {theta in [0,1]^3 | sum >= 2}
 SINGLE_FAULT_VERTICES = ((1.0, 1.0, 1.0), (0.0, 1.0, 1.0), (1.0, 0.0, 1.0), (1.0, 1.0, 0.0))
 CH5_DISTURBANCE = (0.02, 0.03, 0.003, 0.02, 0.03, 0.01)
@@ -135,7 +135,8 @@ class TubeDesign:
     d_box: np.ndarray             # disturbance box + model mismatch, per state
     d_bar: float                  # (6.24)
     curv_bar: float               # curvature in theta, P norm per unit ||theta - theta_bar||^2
-    curv_fault: float             # ... for theta_bar = 1 and a single fault (contingency)
+    #                               and per newton of ||f||_2
+    curv_fault: float             # ... for theta_bar = 1 and a single fault (contingency), per N
     n_bar: float                  # noise in the P norm: the initial tube
     c_B: float
     eta_0: float
@@ -149,17 +150,13 @@ class TubeDesign:
     merit: float                  # worst input-row tightening after N steps (fraction)
     info: dict = field(default_factory=dict)
 
-    @property
-    def w_bar(self) -> float:
-        """An upper bound of the mixed uncertainty (6.7h) at eta_0 and delta_bar."""
-        return self.d_bar + self.eta_0 * self.c_B * self.G_max + self.curv_bar * self.eta_0 ** 2
-
     def mixed_uncertainty(self, G_norm: float | np.ndarray, eta: float,
-                          delta: float | np.ndarray = 0.0,
-                          lipschitz: bool = False) -> float | np.ndarray:
+                          delta: float | np.ndarray = 0.0, lipschitz: bool = False,
+                          force: float | np.ndarray = 0.0) -> float | np.ndarray:
         """The mixed-uncertainty bound w of (6.22)-(6.25), for theta in theta_bar + eta B_inf.
 
-        Default: d_bar + eta c_B ||G(x_bar, u_bar)||_P + curv_bar eta^2, from the split
+        Default: d_bar + eta c_B ||G(x_bar, u_bar)||_P + curv_bar eta^2 ||f||_2 (``force``
+        = ||f_bar||_2 in N), from the split
         x+ - x_bar+ = [F(x, kappa, theta) - F(x_bar, u_bar, theta)]
         + [F(x_bar, u_bar, theta) - F(x_bar, u_bar, theta_bar)] + d: the first bracket
         contracts by rho because the LMI holds at the *true* theta (every vertex of the
@@ -168,7 +165,8 @@ class TubeDesign:
         (6.22)/(6.25), which comes from splitting at theta_bar instead and is needed only
         when the contraction holds at theta_bar alone; with L_B of this design,
         rho + eta L_B >= 1 already at eta = (1 - rho) / L_B (docs/rampc.md)."""
-        w = self.d_bar + eta * self.c_B * np.asarray(G_norm) + self.curv_bar * eta ** 2
+        w = (self.d_bar + eta * self.c_B * np.asarray(G_norm)
+             + self.curv_bar * eta ** 2 * np.asarray(force))
         if lipschitz:
             w = w + eta * self.L_B * np.asarray(delta)
         return w
@@ -293,13 +291,14 @@ def model_mismatch(model: VesselModel, em: ErrorModel, s: DesignSettings,
 
     - ``substep``: per state, the plant's finer RK4 (``plant_substeps``) against the
       nominal's; added to D;
-    - ``curvature``: per state and per unit of ||theta - theta_bar||_inf^2, the curvature
+    - ``curvature``: per state, per unit of ||theta - theta_bar||_inf^2 and per newton of
+      ||f||_2 (theta acts through the forces: no force, no curvature), the curvature
       of the RK4 step in theta, F(x, f, theta) - F(x, f, theta_bar) - G(x, f, theta_bar)
       (theta - theta_bar), with theta a single fault (6.4) and theta_bar anywhere in
       [0, 1]^3. It is second order in the parameter error, so it enters w scaled by the
       plan's eta^2 (TubeDesign.mixed_uncertainty) instead of as a constant in D;
     - ``fault_curvature``: the same for theta_bar = (1, 1, 1) and theta a single fault (the
-      contingency plan's case), absolute."""
+      contingency plan's case), per newton of ||f||_2."""
     rng = np.random.default_rng(s.seed + 7)
     x = np.column_stack([np.zeros(n), np.zeros(n), rng.uniform(-np.pi, np.pi, n),
                          _velocity_samples(s, n, rng)])
@@ -310,6 +309,7 @@ def model_mismatch(model: VesselModel, em: ErrorModel, s: DesignSettings,
     Gb = em.G_many(x, f, tb)
     curv = em.steps(x, f, th) - em.steps(x, f, tb) - np.einsum("nij,nj->ni", Gb, th - tb)
     dinf2 = np.maximum(np.abs(th - tb).max(axis=1), 1e-3) ** 2
+    fnorm = np.maximum(np.linalg.norm(f, axis=1), 0.1)
     fine = error_model(model, s.dt_s, s.plant_substeps) if s.plant_substeps != s.substeps \
         else em
     sub = fine.steps(x, f, th) - em.steps(x, f, th)
@@ -317,8 +317,9 @@ def model_mismatch(model: VesselModel, em: ErrorModel, s: DesignSettings,
     one = np.ones((n, NTHETA))
     G1 = em.G_many(x, f, one)
     c1 = em.steps(x, f, th) - em.steps(x, f, one) - np.einsum("nij,nj->ni", G1, th - one)
-    return (2.0 * np.abs(sub).max(axis=0), 2.0 * (np.abs(curv) / dinf2[:, None]).max(axis=0),
-            2.0 * np.abs(c1).max(axis=0))
+    return (2.0 * np.abs(sub).max(axis=0),
+            2.0 * (np.abs(curv) / (dinf2 * fnorm)[:, None]).max(axis=0),
+            2.0 * (np.abs(c1) / fnorm[:, None]).max(axis=0))
 
 
 def fault_vertices(em: ErrorModel, s: DesignSettings) -> np.ndarray:

@@ -18,8 +18,8 @@ theta_bar = (1, 1, 1) and the single-fault set (6.4)):
   eta c_B ||G||_P of (6.23)); for the contingency plan, with theta = 1 - l and the loss l
   in the simplex {l >= 0, sum l <= 1} (exactly Theta_0 of (6.4)), the convex bound is
   attained at a vertex: w_k >= d_bar + ||G~_i||_P for i = l, r, b. Both add the step's
-  curvature in theta, curv_bar max(eta)^2 (curv_fault, for theta_bar = 1 and a single
-  fault, in the contingency plan). G~_i is column i of
+  curvature in theta, curv_bar max(eta)^2 ||f_k|| (curv_fault ||f_k||, for theta_bar = 1
+  and a single fault, in the contingency plan). G~_i is column i of
   dF/dtheta with its position rows turned into the next nominal frame. No L_B delta term:
   TubeDesign.mixed_uncertainty explains why;
 - (6.7f) the rows of Z (velocities at k = 1..N, forces at k = 0..N-1):
@@ -152,13 +152,14 @@ class RAMPCProblem:
                 # bound only gets more conservative, by SMOOTH
                 norms = [ca.sqrt(ca.bilin(P, Gt[:, i], Gt[:, i]) + SMOOTH ** 2)
                          for i in range(NTHETA)]
+                fn = ca.sqrt(ca.sumsqr(f) + SMOOTH ** 2)         # ||f||_2, smoothed upwards
                 if plan == "primary":
                     g += [W[k] - design.d_bar - sum(eta[i] * norms[i] for i in range(NTHETA))
-                          - design.curv_bar * ca.mmax(eta) ** 2]
+                          - design.curv_bar * ca.mmax(eta) ** 2 * fn]
                     lbg += [0.0]
                     ubg += [np.inf]
                 else:
-                    g += [W[k] - design.d_bar - design.curv_fault - norms[i]
+                    g += [W[k] - design.d_bar - design.curv_fault * fn - norms[i]
                           for i in range(NTHETA)]
                     lbg += [0.0] * NTHETA
                     ubg += [np.inf] * NTHETA
@@ -195,12 +196,15 @@ class RAMPCProblem:
         self.lbg, self.ubg = np.array(lbg, float), np.array(ubg, float)
         self._lbw = np.full(self.n_w, -np.inf)
         self._ubw = np.full(self.n_w, np.inf)
+        pm = model.params
+        f_max = float(np.sqrt(2 * pm.tau_lr_max_N ** 2 + pm.tau_b_max_N ** 2)) + SMOOTH
         for plan in PLANS:
             ix = self.index[plan]
             self._lbw[ix["delta"]], self._ubw[ix["delta"]] = 0.0, design.delta_bar
             # (6.7h): w_bar large enough for both plans (primary: eta <= 1 per axis)
             self._lbw[ix["w"]], self._ubw[ix["w"]] = 0.0, (
-                design.d_bar + design.c_B * design.G_max + max(design.curv_bar, design.curv_fault))
+                design.d_bar + design.c_B * design.G_max
+                + f_max * max(design.curv_bar, design.curv_fault))
         self.force_polytope = (Af, bf)
 
     # -- numeric helpers -----------------------------------------------------------------
