@@ -53,7 +53,7 @@ def _loc(loc: tuple[Any, ...]) -> str:
     return out or "(top level)"
 
 
-_TAGS = ("waypoints", "sinusoid", "los", "mpcc", "none", "set_membership")
+_TAGS = ("waypoints", "sinusoid", "los", "mpcc", "rampc", "none", "set_membership")
 
 
 def _one_line(text: str) -> str:
@@ -183,12 +183,27 @@ def build_controller(sc: Scenario, model: VesselModel, path: RefPath) -> Control
     from seaway.planning.mpcc import MPCCPlanner, MPCCSettings
     from seaway.planning.problem import MPCCWeights, ProblemSize
 
+    common = {"size": ProblemSize(horizon=pl.horizon, dk_s=pl.dk_s, max_ships=pl.max_ships),
+              "weights": MPCCWeights(**pl.weights.model_dump()),
+              "roles": RoleSettings(**pl.roles.model_dump()),
+              "constraints": ConstraintSettings(**pl.constraints.model_dump()),
+              "backend": pl.backend}
+    if pl.type == "rampc":
+        from seaway.planning.rampc.design import DesignSettings, load_or_design
+        from seaway.planning.rampc.planner import RAMPCPlanner, RAMPCSettings
+        from seaway.planning.rampc.problem import RAMPCWeights
+
+        env = sc.environment
+        design = load_or_design(model, DesignSettings(
+            dt_s=pl.dk_s, plant_substeps=env.plant_substeps,
+            disturbance=tuple(env.disturbance.bound), noise=tuple(env.noise.bound),
+            grid_points=pl.design_grid_points, fault_force_N=pl.fault_force_N),
+            progress=True)
+        return RAMPCPlanner(model, path, sc.ego.reference_speed, sc.dt, design, RAMPCSettings(
+            mpcc=MPCCSettings(**common), max_wall_time_s=pl.max_wall_time_s,
+            weights=RAMPCWeights(contingency_weight=pl.contingency_weight)))
     settings = MPCCSettings(
-        size=ProblemSize(horizon=pl.horizon, dk_s=pl.dk_s, max_ships=pl.max_ships),
-        weights=MPCCWeights(**pl.weights.model_dump()),
-        roles=RoleSettings(**pl.roles.model_dump()),
-        constraints=ConstraintSettings(**pl.constraints.model_dump()),
-        backend=pl.backend, honour_reconfigure=pl.honour_reconfigure,
+        **common, honour_reconfigure=pl.honour_reconfigure,
         adapt_to_estimate=pl.adapt_to_estimate,
         rti_iterations=pl.rti_iterations, rti_step_tol=pl.rti_step_tol)
     return MPCCPlanner(model, path, sc.ego.reference_speed, sc.dt, settings)

@@ -190,7 +190,28 @@ class MPCCPlannerSpec(_Strict):
         MPCCSettings.rti_step_tol)
 
 
-PlannerSpec = Annotated[LOSPlanner | MPCCPlannerSpec,  # type: ignore[valid-type]
+class RAMPCPlannerSpec(_Strict):
+    """The chapter-6 contingency RAMPC (docs/rampc.md): chapter 3's rules and cost, a
+    primary plan on the set-membership estimate and a contingency plan robust to any
+    single thruster fault, sharing their first input. The tube design is computed from
+    the scenario's disturbance and noise bounds at first use (about a minute) and cached."""
+
+    type: Literal["rampc"]
+    backend: Literal["ipopt"] = "ipopt"
+    horizon: Annotated[int, Field(ge=2, le=200)] = ProblemSize.horizon
+    dk_s: Annotated[float, Field(gt=0, le=2, allow_inf_nan=False)] = ProblemSize.dk_s
+    max_ships: Annotated[int, Field(ge=1, le=50)] = ProblemSize.max_ships
+    weights: MPCCWeightsSpec = MPCCWeightsSpec()          # type: ignore[valid-type]
+    roles: RolesSpec = RolesSpec()                        # type: ignore[valid-type]
+    constraints: ConstraintsSpec = ConstraintsSpec()      # type: ignore[valid-type]
+    contingency_weight: NonNegFloat = 0.01                # section 6.4: small
+    # the tube metric is shaped for losing this much force of one thruster component (N)
+    fault_force_N: NonNegFloat = 2.0
+    design_grid_points: Annotated[int, Field(ge=1, le=2000)] = 40
+    max_wall_time_s: PositiveFloat = 2.0
+
+
+PlannerSpec = Annotated[LOSPlanner | MPCCPlannerSpec | RAMPCPlannerSpec,  # type: ignore
                         Field(discriminator="type")]
 
 
@@ -287,4 +308,11 @@ class Scenario(_Strict):
             raise ValueError("@duration: must be at least one control period dt")
         if self.duration / self.dt > 1_000_000:
             raise ValueError("@duration: duration / dt exceeds one million steps")
+        if self.planner.type == "rampc":
+            if self.environment.disturbance.enters != "state":
+                raise ValueError("@environment.disturbance.enters: the rampc planner's tube "
+                                 "needs the disturbance on the state ('state')")
+            if abs(self.planner.dk_s - self.dt) > 1e-12:
+                raise ValueError("@planner.dk_s: the rampc planner needs dk_s = dt (its tube "
+                                 "is designed for one sampling period)")
         return self

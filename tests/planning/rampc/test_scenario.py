@@ -1,0 +1,50 @@
+"""The rampc planner type in scenario files: validation and a short closed loop."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from seaway.scenarios.loader import ScenarioError, build_run, validate_mapping
+from seaway.sim.loop import simulate
+
+HEAD_ON = Path(__file__).resolve().parents[3] / "scenarios" / "head_on.yaml"
+BOUND = [0.0004, 0.0006, 0.00006, 0.0004, 0.0006, 0.0002]      # 2 % of chapter 5's d_bar
+NOISE = [0.0002, 0.0002, 0.00002, 0.00014, 0.0001, 0.00024]
+
+
+def _doc(**planner):
+    doc = yaml.safe_load(HEAD_ON.read_text(encoding="utf-8"))
+    doc["environment"] = {"disturbance": {"distribution": "uniform", "enters": "state",
+                                          "bound": BOUND},
+                          "noise": {"distribution": "uniform", "bound": NOISE}}
+    doc["planner"] = {"type": "rampc", **planner}
+    return doc
+
+
+def test_rampc_needs_a_state_disturbance_and_dk_equal_dt():
+    doc = _doc()
+    doc["environment"]["disturbance"].update(enters="force", bound=[0.1, 0.1, 0.01])
+    with pytest.raises(ScenarioError, match="environment.disturbance.enters"):
+        validate_mapping(doc, "x.yaml")
+    with pytest.raises(ScenarioError, match="planner.dk_s"):
+        validate_mapping(_doc(dk_s=0.5), "x.yaml")
+    with pytest.raises(ScenarioError, match="planner.backend"):
+        validate_mapping(_doc(backend="rti"), "x.yaml")
+
+
+def test_rampc_scenario_runs_a_few_steps(tmp_path, monkeypatch):
+    monkeypatch.setenv("SEAWAY_CACHE", str(tmp_path))
+    doc = _doc(horizon=4, design_grid_points=2, max_wall_time_s=20.0)
+    doc["duration"] = 0.5
+    sc = validate_mapping(doc, "x.yaml")
+    r = build_run(sc)
+    from seaway.planning.rampc.planner import RAMPCPlanner
+
+    assert isinstance(r.controller, RAMPCPlanner)
+    assert list((tmp_path / "rampc").glob("design-*.json"))        # the design was cached
+    res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, r.controller, r.config, None)
+    assert len(res.t) >= 2 and not res.collisions
+    assert set(res.status) == {"ok"}, res.status
+    assert np.all(res.logs["delta_N_contingency"] >= res.logs["delta_N"])
