@@ -108,6 +108,19 @@ def test_stand_on_ships_give_no_constraint_and_apparent_rule_freezes_stage_1():
     np.testing.assert_allclose(ap.L[2:, 0], np.broadcast_to(ap.L[1, 0], ap.L[2:, 0].shape))
 
 
+def test_rule_8b_freeze_is_for_give_way_only():
+    """An overtaking ship 8 m astern, 1 m/s faster than the ASV, puts the ASV in EM: its
+    constraint must follow the ship's prediction (freezing it at the current positions
+    hid the ship from the plan: 3 complying ships of the 1000-run campaign collided)."""
+    astern = (ship(-8.0, 1.0, 0.0, speed=2.0, name="A"),)
+    p_hat = shifted_prediction(None, np.zeros(2), 40, 0.25, 0.0, 1.0)
+    em = generate(p_hat, astern, {"A": Role.EMERGENCY}, RHO, 0.25, CFG, apparent={"A": True})
+    free = generate(p_hat, astern, {"A": Role.EMERGENCY}, RHO, 0.25, CFG)
+    np.testing.assert_allclose(em.L, free.L)
+    np.testing.assert_allclose(em.l, free.l)
+    assert not np.allclose(em.l[2], em.l[30])
+
+
 def test_shifted_prediction_extrapolates_last_stage():
     prev = np.column_stack([np.arange(5.0), np.zeros(5)])
     out = shifted_prediction(prev, np.zeros(2), 4, 0.25, 0.0, 1.0)

@@ -222,8 +222,12 @@ def generate(p_hat: np.ndarray, ships: tuple[ObstacleState, ...], roles: dict[st
              apparent: dict[str, bool] | None = None) -> Halfspaces:
     """Half-spaces for every ship and stage k = 0..N (stage 0 is informational).
 
-    ``apparent[name]`` True applies Rule 8.b: the constraint built from the current
-    positions (stage 1) is imposed at every stage, forcing an early, clear maneuver.
+    ``apparent[name]`` True applies Rule 8.b to a give-way ship: the constraint built from
+    the current positions (stage 1) is imposed at every stage, forcing an early, clear
+    maneuver. Not to an emergency (EM) ship: Rule 8.b asks the give-way vessel's action to
+    be readily apparent, and freezing the constraint of a ship that closes from astern
+    hides where it will be (three complying overtaking ships ran into the ASV so in the
+    1000-run campaign, docs/scoring.md).
     With ``cfg.apparent_adds`` it is added as an extra column next to the
     prediction-based one (which alone knows where the ship will be); otherwise it
     replaces it, as printed.
@@ -232,7 +236,7 @@ def generate(p_hat: np.ndarray, ships: tuple[ObstacleState, ...], roles: dict[st
     m = len(ships)
     apparent = apparent or {}
     frozen = [i for i, sh in enumerate(ships) if apparent.get(sh.name)
-              and roles.get(sh.name, Role.STAND_ON) is not Role.STAND_ON]
+              and roles.get(sh.name, Role.STAND_ON) is Role.GIVE_WAY]
     extra = frozen if cfg.apparent_adds else []
     ncol = m + len(extra)
     L = np.zeros((n1, ncol, 2))

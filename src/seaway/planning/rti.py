@@ -346,7 +346,8 @@ class RTIBackend:
             self._allow_relax = cold or done == 1 or self._relaxing
             try:
                 dw, lam_g, lam_x, cost, viol = self._qp_step(w, lam_dyn, p, lbw, ubw, mq)
-            except RuntimeError:        # HPIPM did not converge (infeasible QP or max. iter.)
+            except (RuntimeError, np.linalg.LinAlgError):   # HPIPM did not converge (infeasible
+                # or max. iter.), or the convexification met a non-finite Hessian block
                 if not cold and done > 1:
                     done -= 1           # this step's plan is the last iterate that solved
                     break
