@@ -105,7 +105,11 @@ class MPCCPlanner:
         self.cfg = settings or MPCCSettings()
         self.prob = MPCCProblem(model, self.cfg.size, self.cfg.weights)
         self.backend = make_backend(self.cfg.backend, self.prob, self.cfg)
-        self.rho = model.params.radius_m
+        self._init_state()
+
+    def _init_state(self) -> None:
+        """The memory carried from step to step (roles, entries, plan, duals, s)."""
+        self.rho = self.model.params.radius_m
         self.roles: dict[str, Role] = {}
         self._role_start: dict[str, np.ndarray] = {}
         self._entry: dict[str, tuple[float, float]] = {}   # GW/EM ships: (heading, time)

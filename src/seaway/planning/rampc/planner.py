@@ -61,17 +61,9 @@ class RAMPCPlanner(MPCCPlanner):
         self.design = design
         self.prob = RAMPCProblem(model, cfg.size, cfg.weights, design, self.rcfg.weights)
         self.backend = IpoptBackend(self.prob, max_wall_time_s=self.rcfg.max_wall_time_s)
-        self.rho = model.params.radius_m
-        self.roles = {}
-        self._role_start = {}
-        self._entry = {}
-        self._plan = None
+        self._init_state()
         self._contingency: tuple[np.ndarray, np.ndarray] | None = None
         self._tubes: dict[str, np.ndarray] = {}
-        self._duals = (None, None)
-        self._s = None
-        self.failures = 0
-        self.theta = HEALTHY.copy()
         self._detected = False
 
     def _initial_guess(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
