@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import re
 from dataclasses import dataclass
@@ -189,12 +190,12 @@ def build_controller(sc: Scenario, model: VesselModel, path: RefPath) -> Control
               "constraints": ConstraintSettings(**pl.constraints.model_dump()),
               "backend": pl.backend}
     if pl.type == "rampc":
-        from seaway.planning.rampc.design import DesignSettings, load_or_design
+        from seaway.planning.rampc.design import DesignSettings, load_designs
         from seaway.planning.rampc.planner import RAMPCPlanner, RAMPCSettings
         from seaway.planning.rampc.problem import RAMPCWeights
 
         env = sc.environment
-        design = load_or_design(model, DesignSettings(
+        design = functools.partial(load_designs, model, DesignSettings(
             dt_s=pl.dk_s, plant_substeps=env.plant_substeps,
             disturbance=tuple(env.disturbance.bound), noise=tuple(env.noise.bound),
             grid_points=pl.design_grid_points, fault_force_N=pl.fault_force_N),

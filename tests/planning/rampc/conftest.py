@@ -22,3 +22,12 @@ def design(model):
 @pytest.fixture(scope="session")
 def quiet_design(model):
     return tube.design_tube(model, SMALL_QUIET)
+
+
+@pytest.fixture(scope="session")
+def quiet_designs(model, quiet_design):
+    """The four plans' designs of (6.7) at SMALL_QUIET (the fault plans' K idle one thruster)."""
+    out = {"primary": quiet_design}
+    for i, name in enumerate(("left", "right", "bow")):
+        out[name] = tube.design_tube(model, tube.fault_settings(SMALL_QUIET, i))
+    return out

@@ -6,6 +6,7 @@ import pytest
 from seaway.planning.rampc import design as tube
 from seaway.planning.rampc.forces import force_box
 from seaway.planning.rampc.linearization import frame_error, frame_rotation
+from seaway.planning.rampc.lmis import contraction_factors
 
 
 @pytest.fixture(scope="module")
@@ -58,8 +59,9 @@ def test_disturbance_and_noise_norms(design):
 def test_tube_bounds_sampled_perturbed_trajectories(design, model, em):
     """Open loop: nominal x_bar under f_bar with theta_bar; true system with theta in
     theta_bar + eta B_inf, a disturbance in D and the plant's finer RK4, fed back by
-    f = f_bar + K e. Then ||e_k||_P <= delta_k of (6.27) with w = d_bar + eta c_B ||G||_P
-    (the contraction is certified at every theta of the fault set, so no L_B term)."""
+    f = f_bar + K e. Then ||e_k||_P <= delta_k of (6.27) with w of (6.7e), through the
+    input gains c_G (the contraction is certified at every theta of the fault set, so no
+    L_B term)."""
     from seaway.planning.rampc.linearization import error_model
 
     plant = error_model(model, design.settings.dt_s, design.settings.plant_substeps)
@@ -83,9 +85,7 @@ def test_tube_bounds_sampled_perturbed_trajectories(design, model, em):
             f = f_bar + design.K @ e
             d = rng.uniform(-1, 1, 6) * np.array(design.settings.disturbance)
             x = np.asarray(plant.step(x, f, theta)).ravel() + d
-            Gt = tube._frame_G(em, x_bar[None, 3:], np.zeros((1, 6)), f_bar[None], th_bar[None])
-            w = design.mixed_uncertainty(design.G_norm(Gt)[0], eta,
-                                         force=float(np.linalg.norm(f_bar)))
+            w = design.mixed_uncertainty(np.full(3, eta), f_bar)
             delta = design.rho * delta + float(w)
             x_bar = np.asarray(em.step(x_bar, f_bar, th_bar)).ravel()
             # the hull is directionally unstable: the nominal inputs hold its heading
@@ -134,3 +134,23 @@ def test_design_command_reports_and_refuses_bad_bounds(model, tmp_path, monkeypa
     text = capsys.readouterr().out
     assert f"rho {design.rho:.4f}" in text and str(path) in text
     assert json.loads(out.read_text())["rho"] == design.rho
+
+
+def test_fault_plan_designs_leave_their_thruster_idle(quiet_designs, model):
+    """Thruster i's contingency design: K never commands thruster i, so its force rows are
+    not tightened, and the contraction still holds at the healthy vertex and at its loss."""
+    from seaway.planning.rampc.forces import FORCE_THRUSTER
+    from seaway.planning.rampc.linearization import error_model
+
+    idx = np.asarray(FORCE_THRUSTER)
+    for i, name in enumerate(("left", "right", "bow")):
+        d = quiet_designs[name]
+        assert d.settings.idle_thruster == i
+        np.testing.assert_allclose(d.K[idx == i], 0.0, atol=1e-9)
+        own = [j for j, row in enumerate(d.L_s) if np.any(row[6:]) and
+               not np.any(row[6:][idx != i])]
+        assert own and np.all(d.eps_s[own] < 1e-6), (name, d.eps_s[own])
+        em = error_model(model, d.settings.dt_s, d.settings.substeps)
+        g = tube.grid(model, d.settings, 200, seed=99)
+        A, B = tube.jacobian_samples(em, g, np.array(d.settings.theta_vertices))
+        assert contraction_factors(d.P, d.K, A, B).max() <= d.rho * 1.05

@@ -5,16 +5,19 @@ import pytest
 
 from seaway.planning.backends import IpoptBackend, SolveStatus, WarmStart
 from seaway.planning.problem import MPCCWeights, ProblemSize
+from seaway.planning.rampc import design as tube
+from seaway.planning.rampc.forces import FORCE_THRUSTER
 from seaway.planning.rampc.linearization import error_model
-from seaway.planning.rampc.problem import PLANS, RAMPCProblem
+from seaway.planning.rampc.problem import CONTINGENCY, PLANS, RAMPCProblem, fault_box
 
 N = 4
 
 
 @pytest.fixture(scope="module")
-def solved(model, quiet_design):
-    d = quiet_design
-    prob = RAMPCProblem(model, ProblemSize(horizon=N, max_ships=2), MPCCWeights(), d)
+def solved(model, quiet_designs):
+    d = quiet_designs["primary"]
+    prob = RAMPCProblem(model, ProblemSize(horizon=N, max_ships=2), MPCCWeights(),
+                        quiet_designs)
     dk = prob.size.dk_s
     s_hat = 0.8 * dk * np.arange(N + 1)
     ref = np.vstack([s_hat, np.zeros(N + 1), np.zeros(N + 1), s_hat])
@@ -43,32 +46,29 @@ def _frame_G(em, x, f, theta, psi_next):
     return G
 
 
-def test_plans_satisfy_the_tube_conditions(solved, model, quiet_design):
+def _boxes(theta_bar, eta):
+    return {"primary": (theta_bar, eta),
+            **{plan: fault_box(i) for i, plan in enumerate(CONTINGENCY)}}
+
+
+def test_plans_satisfy_the_tube_conditions(solved, model, quiet_designs):
     prob, res, theta_bar, eta, L, lv = solved
-    d = quiet_design
     assert res.status is SolveStatus.OK, res.status
-    em = error_model(model, prob.size.dk_s, d.settings.substeps)
-    a, c = (prob.unpack(res.w, plan) for plan in PLANS)
-    np.testing.assert_allclose(a["f"][0], c["f"][0], atol=1e-8)           # (6.7j)
-    Lc = np.linalg.cholesky(d.P)
-    force_rows = [j for j in range(len(d.l_s)) if not np.any(d.L_s[j, :6])]
-    vel_rows = [j for j in range(len(d.l_s)) if not np.any(d.L_s[j, 6:])]
-    for plan, th in (("primary", theta_bar), ("contingency", np.ones(3))):
+    em = error_model(model, prob.size.dk_s, quiet_designs["primary"].settings.substeps)
+    f0 = prob.unpack(res.w, "primary")["f"][0]
+    for plan, (th, box) in _boxes(theta_bar, eta).items():
+        d = quiet_designs[plan]
+        force_rows = [j for j in range(len(d.l_s)) if not np.any(d.L_s[j, :6])]
+        vel_rows = [j for j in range(len(d.l_s)) if not np.any(d.L_s[j, 6:])]
         v = prob.unpack(res.w, plan)
         Z, F, D, W = v["z"], v["f"], v["delta"], v["w"]
+        np.testing.assert_allclose(F[0], f0, atol=1e-8)                   # (6.7j)
         assert D[0] == pytest.approx(min(d.n_bar, d.delta_bar))           # (6.7b)
         for k in range(N):
             xn = np.asarray(em.step(Z[k, :6], F[k], th)).ravel()
             np.testing.assert_allclose(Z[k + 1, :6], xn, atol=1e-6)        # (6.7c)
             assert D[k + 1] == pytest.approx(d.rho * D[k] + W[k], abs=1e-6)  # (6.7d)
-            norms = np.linalg.norm(Lc.T @ _frame_G(em, Z[k, :6], F[k], th, Z[k + 1, 2]),
-                                   axis=0)
-            fn = np.linalg.norm(F[k])
-            if plan == "primary":
-                bound = d.d_bar + eta @ norms + d.curv_bar * eta.max() ** 2 * fn
-            else:
-                bound = d.d_bar + d.curv_fault * fn + norms.max()
-            assert W[k] >= bound - 1e-6                                    # (6.7e)
+            assert W[k] >= d.mixed_uncertainty(box, F[k]) - 1e-6           # (6.7e)
             for j in force_rows:                                           # (6.7f)
                 assert d.L_s[j, 6:] @ F[k] + d.eps_s[j] * D[k] <= d.l_s[j] + 1e-6
         for k in range(1, N + 1):
@@ -79,8 +79,33 @@ def test_plans_satisfy_the_tube_conditions(solved, model, quiet_design):
         assert D.max() <= d.delta_bar + 1e-9                               # (6.7h)
 
 
-def test_contingency_tube_is_wider(solved):
+def test_input_gains_bound_the_parametric_term(model, quiet_design):
+    """(6.7e) rests on ||G~_i(x, f, theta)||_P <= c_i ||f_(i)||: check it on fresh samples
+    at random headings, velocities, forces and theta (not the design's samples)."""
+    d = quiet_design
+    em = error_model(model, d.settings.dt_s, d.settings.substeps)
+    rng = np.random.default_rng(5)
+    Lc = np.linalg.cholesky(d.P)
+    idx = np.asarray(FORCE_THRUSTER)
+    worst = np.zeros(3)
+    forces = tube._force_samples(model, d.settings, 300, rng)      # in the force polytope
+    for f in forces:
+        x = np.array([0.0, 0.0, rng.uniform(-np.pi, np.pi), rng.uniform(-0.1, 1.3),
+                      rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3)])
+        th = rng.uniform(0, 1, 3)
+        psi_next = float(np.asarray(em.step(x, f, th)).ravel()[2])
+        cols = np.linalg.norm(Lc.T @ _frame_G(em, x, f, th, psi_next), axis=0)
+        fi = np.array([np.linalg.norm(f[idx == i]) for i in range(3)])
+        worst = np.maximum(worst, cols / (d.c_G * fi))
+    assert np.all(worst <= 1.0), worst
+    assert np.all(worst >= 0.6), worst          # and the bound is not loose
+
+
+def test_contingency_plans_keep_their_thruster_idle(solved, quiet_design):
+    """A contingency plan pays c_i ||f_(i)|| / 2 of tube growth per step for using its
+    thruster; after the shared first input it leaves it (nearly) idle."""
     prob, res, *_ = solved
-    a, c = (prob.unpack(res.w, plan) for plan in PLANS)
-    # the contingency plan covers any single fault, the primary only theta_bar +- eta
-    assert c["delta"][-1] > a["delta"][-1]
+    idx = np.asarray(FORCE_THRUSTER)
+    for i, plan in enumerate(CONTINGENCY):
+        F = prob.unpack(res.w, plan)["f"]
+        assert np.linalg.norm(F[1:, idx == i], axis=1).max() < 0.5, (plan, F[1:, idx == i])

@@ -6,6 +6,8 @@ import numpy as np
 import pytest
 import yaml
 
+from seaway.planning.rampc.problem import PLANS
+from seaway.planning.rampc.validation import tube_checks
 from seaway.scenarios.loader import ScenarioError, build_run, validate_mapping
 from seaway.sim.loop import simulate
 
@@ -43,8 +45,21 @@ def test_rampc_scenario_runs_a_few_steps(tmp_path, monkeypatch):
     from seaway.planning.rampc.planner import RAMPCPlanner
 
     assert isinstance(r.controller, RAMPCPlanner)
-    assert list((tmp_path / "rampc").glob("design-*.json"))        # the design was cached
+    assert not list((tmp_path / "rampc").glob("*"))     # the design waits for the first step
     res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, r.controller, r.config, None)
+    assert list((tmp_path / "rampc").glob("design-*.json"))        # the design was cached
     assert len(res.t) >= 2 and not res.collisions
     assert set(res.status) == {"ok"}, res.status
-    assert np.all(res.logs["delta_N_contingency"] >= res.logs["delta_N"])
+    # the one-step tube guarantee holds (healthy run: every plan's box contains theta)
+    checks = tube_checks(res, r.controller.designs)
+    assert set(checks) == set(PLANS)
+    for plan in PLANS:
+        assert checks[plan].steps == len(res.t) - 1, plan
+        assert not checks[plan].violations and 0 < checks[plan].max_ratio <= 1, checks[plan]
+    # ... and the check sees a prediction moved out of its tube (by 3 delta_1 in surge;
+    # the error is e = x_true - x_bar, so the ratio is at least 3 - 1)
+    d = r.controller.designs["left"]
+    k = 0
+    res.logs["tube_l_x3"][k] -= 3.0 * res.logs["tube_l_delta1"][k] / np.sqrt(d.P[3, 3])
+    bad = tube_checks(res, r.controller.designs)["left"]
+    assert bad.violations == [res.t[k]] and bad.max_ratio >= 2.0

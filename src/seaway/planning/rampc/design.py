@@ -62,11 +62,11 @@ from seaway.planning.rampc.lmis import (
     contraction_factors,
     lmi_min_eigenvalues,
 )
-from seaway.vessel.model import NTHETA, NX, VesselModel
+from seaway.vessel.model import NTHETA, NX, THRUSTER_NAMES, VesselModel
 
 log = logging.getLogger(__name__)
 
-DESIGN_VERSION = 3
+DESIGN_VERSION = 4
 #: vertices of the worst single-fault set Theta_0 of (6.4): {theta in [0,1]^3 | sum >= 2}
 SINGLE_FAULT_VERTICES = ((1.0, 1.0, 1.0), (0.0, 1.0, 1.0), (1.0, 0.0, 1.0), (1.0, 1.0, 0.0))
 CH5_DISTURBANCE = (0.02, 0.03, 0.003, 0.02, 0.03, 0.01)
@@ -99,6 +99,7 @@ class DesignSettings:
     c_o: float = 1.0                      # weight of eps_o^2 (times 1 / range^2 = 1 m^-2)
     c_psi: float = 1.0
     fault_force_N: float = 0.0            # shape P for losing this much force (0: D only)
+    idle_thruster: int = -1               # a fault plan's design: K leaves this one idle
     seed: int = 0
 
     def __post_init__(self) -> None:
@@ -110,6 +111,8 @@ class DesignSettings:
             raise ValueError("the operating region must have positive extent")
         if self.grid_points < 1 or self.dt_s <= 0:
             raise ValueError("grid_points must be >= 1 and dt_s > 0")
+        if self.idle_thruster not in (-1, *range(NTHETA)):
+            raise ValueError("idle_thruster must be -1 (none) or a thruster index 0..2")
 
     def key(self, model: VesselModel) -> str:
         blob = json.dumps({"v": DESIGN_VERSION, "s": asdict(self),
@@ -134,15 +137,15 @@ class TubeDesign:
     eps_psi: float
     d_box: np.ndarray             # disturbance box + model mismatch, per state
     d_bar: float                  # (6.24)
-    curv_bar: float               # curvature in theta, P norm per unit ||theta - theta_bar||^2
-    #                               and per newton of ||f||_2
-    curv_fault: float             # ... for theta_bar = 1 and a single fault (contingency), per N
+    curv_bar: float               # curvature in theta, P norm per N^2 of
+    #                               ||(theta - theta_bar) o f||^2 (model_mismatch)
     n_bar: float                  # noise in the P norm: the initial tube
     c_B: float
     eta_0: float
     L_B: float                    # (6.26)
     L_B_rho: float                # (6.29), zero: see the module docstring
     G_max: float                  # max ||G||_P over the region (for w_bar)
+    c_G: np.ndarray               # ||G~_i||_P <= c_G[i] ||f_(i)|| (input_gains), per N
     delta_bar: float              # (6.7h)
     grid_contraction: float       # max ||A + BK||_P over the grid (<= rho)
     validation_contraction: float  # ... over fresh samples
@@ -150,25 +153,30 @@ class TubeDesign:
     merit: float                  # worst input-row tightening after N steps (fraction)
     info: dict = field(default_factory=dict)
 
-    def mixed_uncertainty(self, G_norm: float | np.ndarray, eta: float,
-                          delta: float | np.ndarray = 0.0, lipschitz: bool = False,
-                          force: float | np.ndarray = 0.0) -> float | np.ndarray:
-        """The mixed-uncertainty bound w of (6.22)-(6.25), for theta in theta_bar + eta B_inf.
+    def mixed_uncertainty(self, eta: np.ndarray, f: np.ndarray,
+                          delta: float | np.ndarray = 0.0, lipschitz: bool = False
+                          ) -> float:
+        """The mixed-uncertainty bound w of (6.22)-(6.25), for theta in theta_bar +- eta
+        (per axis) and the nominal force f (5,):
 
-        Default: d_bar + eta c_B ||G(x_bar, u_bar)||_P + curv_bar eta^2 ||f||_2 (``force``
-        = ||f_bar||_2 in N), from the split
-        x+ - x_bar+ = [F(x, kappa, theta) - F(x_bar, u_bar, theta)]
-        + [F(x_bar, u_bar, theta) - F(x_bar, u_bar, theta_bar)] + d: the first bracket
-        contracts by rho because the LMI holds at the *true* theta (every vertex of the
-        fault set, hence its hull), the second is G(x_bar, u_bar)(theta - theta_bar) plus
-        the step's curvature in theta. ``lipschitz=True`` adds the chapter's eta L_B delta
-        (6.22)/(6.25), which comes from splitting at theta_bar instead and is needed only
-        when the contraction holds at theta_bar alone; with L_B of this design,
-        rho + eta L_B >= 1 already at eta = (1 - rho) / L_B (docs/rampc.md)."""
-        w = (self.d_bar + eta * self.c_B * np.asarray(G_norm)
-             + self.curv_bar * eta ** 2 * np.asarray(force))
+            w = d_bar + sum_i eta_i c_G,i ||f_(i)|| + curv_bar sum_i eta_i^2 ||f_(i)||^2,
+
+        from the split x+ - x_bar+ = [F(x, kappa, theta) - F(x_bar, f, theta)]
+        + [F(x_bar, f, theta) - F(x_bar, f, theta_bar)] + d: the first bracket contracts by
+        rho because the LMI holds at the *true* theta (every vertex of the fault set,
+        hence its hull), the second is G(x_bar, f)(theta - theta_bar), bounded through the
+        input gains c_G (input_gains), plus the step's curvature in theta (model_mismatch).
+        ``lipschitz=True`` adds the chapter's eta L_B delta (6.22)/(6.25), which comes from
+        splitting at theta_bar instead and is needed only when the contraction holds at
+        theta_bar alone; with L_B of this design, rho + eta L_B >= 1 already at
+        eta = (1 - rho) / L_B (docs/rampc.md)."""
+        eta, f = np.asarray(eta, float), np.asarray(f, float)
+        idx = np.asarray(FORCE_THRUSTER)
+        fi = np.array([np.linalg.norm(f[idx == i]) for i in range(NTHETA)])
+        w = self.d_bar + float(eta @ (self.c_G * fi)) + self.curv_bar * float(
+            (eta ** 2) @ (fi ** 2))
         if lipschitz:
-            w = w + eta * self.L_B * np.asarray(delta)
+            w = w + float(np.max(eta)) * self.L_B * float(delta)
         return w
 
     def G_norm(self, G: np.ndarray) -> np.ndarray:
@@ -192,7 +200,7 @@ class TubeDesign:
         s["theta_vertices"] = tuple(tuple(v) for v in s["theta_vertices"])
         kw = dict(d)
         kw["settings"] = DesignSettings(**s)
-        for k in ("P", "K", "L_s", "l_s", "eps_s", "d_box"):
+        for k in ("P", "K", "L_s", "l_s", "eps_s", "d_box", "c_G"):
             kw[k] = np.asarray(kw[k], dtype=float)
         return cls(**kw)
 
@@ -286,19 +294,18 @@ def rotated_box_norm(P: np.ndarray, box: np.ndarray, n_psi: int = 720) -> float:
 
 
 def model_mismatch(model: VesselModel, em: ErrorModel, s: DesignSettings,
-                   n: int = 4000) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                   n: int = 4000) -> tuple[np.ndarray, np.ndarray]:
     """What the nominal step leaves out, sampled over the region, times a safety factor 2:
 
     - ``substep``: per state, the plant's finer RK4 (``plant_substeps``) against the
       nominal's; added to D;
-    - ``curvature``: per state, per unit of ||theta - theta_bar||_inf^2 and per newton of
-      ||f||_2 (theta acts through the forces: no force, no curvature), the curvature
-      of the RK4 step in theta, F(x, f, theta) - F(x, f, theta_bar) - G(x, f, theta_bar)
-      (theta - theta_bar), with theta a single fault (6.4) and theta_bar anywhere in
-      [0, 1]^3. It is second order in the parameter error, so it enters w scaled by the
-      plan's eta^2 (TubeDesign.mixed_uncertainty) instead of as a constant in D;
-    - ``fault_curvature``: the same for theta_bar = (1, 1, 1) and theta a single fault (the
-      contingency plan's case), per newton of ||f||_2."""
+    - ``curvature``: per state, per unit of ||(theta - theta_bar) o f||_2^2 (N^2), the
+      curvature of the RK4 step in theta, F(x, f, theta) - F(x, f, theta_bar)
+      - G(x, f, theta_bar) (theta - theta_bar), with theta a single fault (6.4) and
+      theta_bar anywhere in [0, 1]^3. theta acts only through the effective forces
+      theta_i f_(i), so this is second order in their change; it enters w as
+      curv_bar sum_i eta_i^2 ||f_(i)||^2 (TubeDesign.mixed_uncertainty), not as a
+      constant in D."""
     rng = np.random.default_rng(s.seed + 7)
     x = np.column_stack([np.zeros(n), np.zeros(n), rng.uniform(-np.pi, np.pi, n),
                          _velocity_samples(s, n, rng)])
@@ -308,18 +315,14 @@ def model_mismatch(model: VesselModel, em: ErrorModel, s: DesignSettings,
     tb = rng.uniform(0, 1, (n, NTHETA))
     Gb = em.G_many(x, f, tb)
     curv = em.steps(x, f, th) - em.steps(x, f, tb) - np.einsum("nij,nj->ni", Gb, th - tb)
-    dinf2 = np.maximum(np.abs(th - tb).max(axis=1), 1e-3) ** 2
-    fnorm = np.maximum(np.linalg.norm(f, axis=1), 0.1)
+    # theta acts through theta_i f_(i) only, so the remainder is second order in the change
+    # of the effective force (theta - theta_bar) o f
+    dfe2 = np.maximum(np.sum(((th - tb)[:, list(FORCE_THRUSTER)] * f) ** 2, axis=1), 1e-4)
     fine = error_model(model, s.dt_s, s.plant_substeps) if s.plant_substeps != s.substeps \
         else em
     sub = fine.steps(x, f, th) - em.steps(x, f, th)
-    # the contingency plan's case: theta_bar = (1, 1, 1), theta a single fault
-    one = np.ones((n, NTHETA))
-    G1 = em.G_many(x, f, one)
-    c1 = em.steps(x, f, th) - em.steps(x, f, one) - np.einsum("nij,nj->ni", G1, th - one)
     return (2.0 * np.abs(sub).max(axis=0),
-            2.0 * (np.abs(curv) / (dinf2 * fnorm)[:, None]).max(axis=0),
-            2.0 * (np.abs(c1) / fnorm[:, None]).max(axis=0))
+            2.0 * (np.abs(curv) / dfe2[:, None]).max(axis=0))
 
 
 def fault_vertices(em: ErrorModel, s: DesignSettings) -> np.ndarray:
@@ -398,6 +401,33 @@ def _G_max(em: ErrorModel, model: VesselModel, s: DesignSettings, P: np.ndarray,
     return float(np.linalg.norm(np.einsum("ji,njk->nik", Lc, G), ord=2, axis=(1, 2)).max())
 
 
+def input_gains(em: ErrorModel, model: VesselModel, s: DesignSettings, P: np.ndarray,
+                n: int = 4000, safety: float = 1.1) -> tuple[np.ndarray, float]:
+    """c_i with ||G~_i(x, f, theta)||_P <= c_i ||f_(i)||_2 over the region (returned with
+    ``safety`` applied, and the sampled maximum's ratio to the sampled median).
+
+    Column i of dF/dtheta is linear in thruster i's own force components f_(i): theta_i
+    scales them in the body force, and every RK4 stage's derivative in theta_i is a
+    matrix times f_(i). So the parametric part of the mixed uncertainty (6.23) is bounded
+    by a convex function of the forces alone, sum_i eta_i c_i ||f_(i)||, independent of
+    the state; c_i is the largest ratio over sampled velocities, forces and theta in
+    [0, 1]^3 (vertices of the fault set included), times ``safety``."""
+    rng = np.random.default_rng(s.seed + 17)
+    nu = _velocity_samples(s, n, rng)
+    fb = _force_samples(model, s, n, rng)
+    th = rng.uniform(0, 1, (n, NTHETA))
+    th[: n // 4] = np.asarray(s.theta_vertices)[rng.integers(0, len(s.theta_vertices), n // 4)]
+    G = _frame_G(em, nu, np.zeros((n, NX)), fb, th)
+    Lc = np.linalg.cholesky(P)
+    cols = np.linalg.norm(np.einsum("ji,njk->nik", Lc, G), axis=1)        # (n, 3)
+    idx = np.asarray(FORCE_THRUSTER)
+    fi = np.column_stack([np.linalg.norm(fb[:, idx == i], axis=1) for i in range(NTHETA)])
+    ratio = cols / np.maximum(fi, 1e-9)
+    ratio[fi < 1e-3] = 0.0
+    c = ratio.max(axis=0)
+    return safety * c, float((c / np.median(ratio, axis=0)).max())
+
+
 # -- the design -------------------------------------------------------------------------
 
 def design_tube(model: VesselModel, s: DesignSettings | None = None,
@@ -411,16 +441,19 @@ def design_tube(model: VesselModel, s: DesignSettings | None = None,
     L_s, l_s, names = operating_polytope(model, s)
     # Z's rows act on (x, f) with l_s on the right; (6.8d) needs L_j [X; Y] for the error
     # (the constant part is the nominal's), and the weights c_j = 1 (rows scaled to range 1)
-    mism, curv_box, fault_curv = model_mismatch(model, em, s)
+    mism, curv_box = model_mismatch(model, em, s)
     d_box = np.asarray(s.disturbance, float) + mism
     dv = np.array(list(itertools.product(*[(-b, b) for b in np.maximum(d_box, 1e-9)])))
     fv = fault_vertices(em, s)
+    noise = np.asarray(s.noise, float)
     if len(fv):
         dv = np.vstack([dv, fv, -fv])
     p = model.params
+    idle = tuple(j for j in range(NF) if FORCE_THRUSTER[j] == s.idle_thruster)
     data = SdpData(A=A, B=B, L_s=L_s, c_s=np.ones(len(l_s)), C=np.eye(NX)[:2], c_o=s.c_o,
                    c_psi=s.c_psi, d_vertices=dv, x_scale=np.maximum(d_box, 1e-6),
-                   u_scale=np.array([p.tau_lr_max_N] * 4 + [p.tau_b_max_N]))
+                   u_scale=np.array([p.tau_lr_max_N] * 4 + [p.tau_b_max_N]),
+                   idle_inputs=idle)
     sdp = TubeSdp(data)
     bar = tqdm(total=8 + len(s.rho_candidates), desc="tube SDP", unit="solve",
                disable=not progress)
@@ -450,10 +483,10 @@ def design_tube(model: VesselModel, s: DesignSettings | None = None,
     def score(sol: SdpSolution) -> tuple[float, float, np.ndarray, np.ndarray]:
         P = sol.P
         d_bar = rotated_box_norm(P, d_box)
-        growth = d_bar * (1 - sol.rho ** s.horizon) / (1 - sol.rho)
         eps = _row_eps(L_s, sol.X, sol.K)
-        force_rows = np.array([nm.startswith("force") for nm in names])
-        return float(eps[force_rows].max() * growth), d_bar, eps, P
+        delta_N = tube_end(sol.rho, s.horizon, d_bar, rotated_box_norm(P, noise),
+                           _P_norms(P, fv).max(initial=0.0))
+        return float(eps.max() * delta_N), d_bar, eps, P
 
     scored = [(score(sol), rho, sol) for rho, sol in candidates]
     (merit, d_bar, eps, P), rho, sol = min(scored, key=lambda t: t[0][0])
@@ -491,22 +524,37 @@ def design_tube(model: VesselModel, s: DesignSettings | None = None,
     gv = float(contraction_factors(P, K, VA, VB).max())
     L_B, linfo = lipschitz_B(em, model, s, P, K, delta_bar, thetas)
     c_B = float(np.sqrt(NTHETA))
+    c_G, c_G_spread = input_gains(em, model, s, P)
     lmin = float(lmi_min_eigenvalues(sol, A, B, data.x_scale).min())
     info = {"samples": int(len(A)), "grid_points": int(len(g)), "solver": sol.solver,
             "status": sol.status, "candidates": [
                 {"rho": r, "merit": sc[0], "d_bar": sc[1]} for sc, r, _ in scored],
             "lipschitz": linfo, "cutting_planes": rounds, "model_mismatch": mism.tolist(),
-            "curvature_box": curv_box.tolist(), "fault_curvature_box": fault_curv.tolist()}
+            "curvature_box": curv_box.tolist(), "c_G_max_over_median": c_G_spread,
+            }
     return TubeDesign(settings=s, rho=float(rho), rho_min=float(rho_min), P=P, K=K, L_s=L_s,
                       l_s=l_s, row_names=names, eps_s=eps, eps_o=eps_o, eps_psi=eps_psi,
                       d_box=d_box, d_bar=float(d_bar),
                       curv_bar=float(rotated_box_norm(P, curv_box)),
-                      curv_fault=float(rotated_box_norm(P, fault_curv)), n_bar=float(nb),
+                      n_bar=float(nb),
                       c_B=c_B, eta_0=0.5,
                       L_B=float(c_B * L_B), L_B_rho=0.0,
-                      G_max=_G_max(em, model, s, P, thetas), delta_bar=float(delta_bar),
+                      G_max=_G_max(em, model, s, P, thetas), c_G=c_G,
+                      delta_bar=float(delta_bar),
                       grid_contraction=gc, validation_contraction=gv, lmi_min_eig=lmin,
                       merit=float(merit), info=info)
+
+
+def tube_end(rho: float, N: int, d_bar: float, n_bar: float, w_first: float = 0.0) -> float:
+    """delta_N of (6.7d) with w = d_bar at every step, delta_0 = n_bar and w_first more in
+    the first step (the shared first input's exposure to a fault, when P is shaped for one):
+    n_bar rho^N + w_first rho^(N-1) + d_bar (1 - rho^N) / (1 - rho)."""
+    return float(n_bar * rho ** N + w_first * rho ** (N - 1)
+                 + d_bar * (1 - rho ** N) / (1 - rho))
+
+
+def _P_norms(P: np.ndarray, V: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.einsum("ni,ij,nj->n", V, P, V)) if len(V) else np.zeros(0)
 
 
 def _row_eps(L_s: np.ndarray, X: np.ndarray, K: np.ndarray) -> np.ndarray:
@@ -518,6 +566,26 @@ def _row_eps(L_s: np.ndarray, X: np.ndarray, K: np.ndarray) -> np.ndarray:
 
 def design_path(model: VesselModel, s: DesignSettings) -> Path:
     return cache_dir() / "rampc" / f"design-{s.key(model)}.json"
+
+
+def fault_settings(s: DesignSettings, i: int) -> DesignSettings:
+    """The design of thruster i's contingency plan: the feedback K leaves thruster i idle
+    (its rows of Y are zero), certified at the healthy vertex and at thruster i's total
+    loss, hence on the whole edge theta_i in [0, 1] (the LMI is affine in theta)."""
+    return dataclasses.replace(s, idle_thruster=i,
+                               theta_vertices=(SINGLE_FAULT_VERTICES[0],
+                                               SINGLE_FAULT_VERTICES[1 + i]))
+
+
+def load_designs(model: VesselModel, s: DesignSettings | None = None, force: bool = False,
+                 progress: bool = False) -> dict[str, TubeDesign]:
+    """The designs of all four plans of (6.7): "primary" (settings ``s``) and one per
+    thruster name (:func:`fault_settings`), each cached as by :func:`load_or_design`."""
+    s = s or DesignSettings()
+    out = {"primary": load_or_design(model, s, force, progress)}
+    for i, name in enumerate(THRUSTER_NAMES):
+        out[name] = load_or_design(model, fault_settings(s, i), force, progress)
+    return out
 
 
 def load_or_design(model: VesselModel, s: DesignSettings | None = None, force: bool = False,
@@ -538,5 +606,6 @@ def load_or_design(model: VesselModel, s: DesignSettings | None = None, force: b
     return d
 
 
-__all__ = ["DesignSettings", "TubeDesign", "design_tube", "load_or_design", "design_path",
+__all__ = ["DesignSettings", "TubeDesign", "design_tube", "load_or_design", "load_designs",
+           "fault_settings", "design_path",
            "operating_polytope", "GRID_NAMES"]

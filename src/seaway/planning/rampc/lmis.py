@@ -43,6 +43,7 @@ class SdpData:
     d_vertices: np.ndarray  # (m, 6) vertices of D (or of its rotations)
     x_scale: np.ndarray     # (6,)
     u_scale: np.ndarray     # (5,)
+    idle_inputs: tuple[int, ...] = ()   # inputs the feedback K must not use (rows of Y = 0)
 
 
 @dataclass(frozen=True)
@@ -80,6 +81,8 @@ class TubeSdp:
         s_o = cp.Variable(nonneg=True, name="s_o")
         s_psi = cp.Variable(nonneg=True, name="s_psi")
         cons = [Xs >> 1e-9 * np.eye(NX)]
+        if data.idle_inputs:
+            cons.append(Ys[list(data.idle_inputs), :] == 0)
         for A, B in zip(data.A, data.B, strict=True):
             As = Sx_inv @ A @ Sx
             Bs = Sx_inv @ B @ Su

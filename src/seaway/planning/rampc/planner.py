@@ -6,15 +6,16 @@ of the set-membership diagnoser (``Health.flags`` ``fps_lo_*``/``fps_hi_*``, cha
 gives theta_bar_t (its centre) and eta_t (its half-widths, per axis), (6.19); without
 such a diagnoser the primary plan assumes the healthy model exactly (eta = 0). Then
 problem (6.7) is solved warm-started from both shifted plans and the shared first force
-f_0 is applied, converted to thrust and angle per azimuth. When the diagnoser detects a
-fault (re-initializing its set), the primary plan is warm-started from the contingency
-plan, which was planned for exactly that case. A failed solve applies the shifted
+f_0 is applied, converted to thrust and angle per azimuth. When the diagnoser isolates a
+fault in thruster i, the primary plan is warm-started from thruster i's contingency plan,
+which was planned for exactly that case. A failed solve applies the shifted
 previous primary plan, as the chapter-3 planner does.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -26,7 +27,13 @@ from seaway.planning.mpcc import MPCCPlanner, MPCCSettings, _shift
 from seaway.planning.problem import NZ
 from seaway.planning.rampc.design import TubeDesign
 from seaway.planning.rampc.forces import NF
-from seaway.planning.rampc.problem import PLANS, RAMPCProblem, RAMPCWeights
+from seaway.planning.rampc.problem import (
+    CONTINGENCY,
+    PLAN_TAGS,
+    PLANS,
+    RAMPCProblem,
+    RAMPCWeights,
+)
 from seaway.types import ControlOutput, Observation
 from seaway.vessel.model import HEALTHY, THRUSTER_NAMES, VesselModel
 
@@ -49,70 +56,115 @@ def fps_box(flags: dict) -> tuple[np.ndarray, np.ndarray] | None:
     return 0.5 * (lo + hi), 0.5 * np.maximum(hi - lo, 0.0)
 
 
+Designs = TubeDesign | Mapping[str, TubeDesign]
+
+
 class RAMPCPlanner(MPCCPlanner):
     """Primary and contingency plans sharing their first input (6.7)."""
 
     def __init__(self, model: VesselModel, path: Path, reference_speed: float, dt_s: float,
-                 design: TubeDesign, settings: RAMPCSettings | None = None) -> None:
+                 design: Designs | Callable[[], Designs],
+                 settings: RAMPCSettings | None = None) -> None:
+        """``design``: one tube design for every plan or one per plan (``load_designs``),
+        or a function returning them: the offline designs (minutes when not cached) and
+        the problem are then built at the first step, not at construction."""
         self.rcfg = settings or RAMPCSettings()
         cfg = self.rcfg.mpcc
         self.model, self.path, self.u_ref, self.dt = model, path, reference_speed, dt_s
         self.cfg = cfg
-        self.design = design
-        self.prob = RAMPCProblem(model, cfg.size, cfg.weights, design, self.rcfg.weights)
-        self.backend = IpoptBackend(self.prob, max_wall_time_s=self.rcfg.max_wall_time_s)
+        self._design_source = design
+        self._designs: Designs | None = None if callable(design) else design
+        self._prob: RAMPCProblem | None = None
         self._init_state()
-        self._contingency: tuple[np.ndarray, np.ndarray] | None = None
+        self._contingency: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._tubes: dict[str, np.ndarray] = {}
-        self._detected = False
+        self._isolated = False
+
+    @property
+    def designs(self) -> dict[str, TubeDesign]:
+        """The tube design of every plan (PLANS)."""
+        return self.prob.designs
+
+    @property
+    def design(self) -> TubeDesign:
+        """The primary plan's tube design."""
+        return self.prob.designs["primary"]
+
+    @property
+    def prob(self) -> RAMPCProblem:
+        if self._prob is None:
+            if self._designs is None:
+                self._designs = self._design_source()
+            cfg = self.rcfg.mpcc
+            self._prob = RAMPCProblem(self.model, cfg.size, cfg.weights, self._designs,
+                                      self.rcfg.weights)
+            self.backend = IpoptBackend(self._prob, max_wall_time_s=self.rcfg.max_wall_time_s)
+        return self._prob
 
     def _initial_guess(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         Z, _ = super()._initial_guess(z0)
         half = self.model.steady_surge_thrust(self.u_ref) / 2
         return Z, np.tile([half, 0.0, half, 0.0, 0.0], (self.prob.N, 1))
 
-    def _tube_guess(self, F: np.ndarray, Z: np.ndarray) -> dict[str, np.ndarray]:
-        N, d = self.prob.N, self.design
+    def _tube_guess(self, F: np.ndarray, Z: np.ndarray, plan: str = "primary"
+                    ) -> dict[str, np.ndarray]:
+        N, d = self.prob.N, self.designs[plan]
         delta = d.n_bar * d.rho ** np.arange(N + 1) + d.d_bar * (
             1 - d.rho ** np.arange(N + 1)) / (1 - d.rho)
         delta = np.minimum(delta, d.delta_bar)
         return {"z": Z, "f": F, "delta": delta, "w": np.full(N, d.d_bar)}
 
     def step(self, obs: Observation) -> ControlOutput:
+        self.prob                                  # noqa: B018 (builds it at the first step)
         sd = self._prepare(obs)
         health = obs.health
         box = fps_box(dict(health.flags))
         theta_bar, eta = box if box is not None else (HEALTHY.copy(), np.zeros(3))
         self.theta = theta_bar
-        newly = health.detected and not self._detected
-        self._detected = health.detected
+        newly = bool(health.isolated_as) and not self._isolated
+        self._isolated = bool(health.isolated_as)
         dk = self.prob.size.dk_s
-        if self._contingency is None:
-            Zc, Fc = sd.Zs.copy(), sd.Us.copy()
-        else:
-            Zc, Fc = _shift(*self._contingency, self.dt / dk)
+        shifted: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        for plan in CONTINGENCY:
+            if plan not in self._contingency:
+                shifted[plan] = (sd.Zs.copy(), sd.Us.copy())
+                continue
+            Zc, Fc = _shift(*self._contingency[plan], self.dt / dk)
             Zc[:, 2] += 2 * math.pi * round((sd.z0[2] - Zc[0, 2]) / (2 * math.pi))
             Zc[:, 6] += sd.z0[6] - Zc[0, 6]
             Zc[0] = sd.z0
-        Za, Fa = (Zc.copy(), Fc.copy()) if newly else (sd.Zs, sd.Us)
-        guess = {"primary": self._tube_guess(Fa, Za), "contingency": self._tube_guess(Fc, Zc)}
+            shifted[plan] = (Zc, Fc)
+        # at an isolation the primary plan continues from that thruster's contingency plan
+        if newly and health.isolated_as in shifted:
+            Za, Fa = (v.copy() for v in shifted[health.isolated_as])
+        else:
+            Za, Fa = sd.Zs, sd.Us
+        guess = {"primary": self._tube_guess(Fa, Za),
+                 **{plan: self._tube_guess(F, Z, plan) for plan, (Z, F) in shifted.items()}}
         p = self.prob.parameters(theta_bar, eta, self.u_ref, sd.q_u, sd.ref, sd.L, sd.lv)
         lbw, ubw = self.prob.bounds(sd.z0)
         res: PlanResult = self.backend.solve(p, lbw, ubw, WarmStart(self.prob.pack(guess)))
         if res.status is not SolveStatus.OK:
             self.failures += 1
+        pred: dict[str, float] = {}
         if res.usable:
-            a, c = (self.prob.unpack(res.w, plan) for plan in PLANS)
+            plans = {plan: self.prob.unpack(res.w, plan) for plan in PLANS}
+            for plan, v in plans.items():                # the one-step tube, for tube_checks
+                tag = PLAN_TAGS[plan]
+                pred.update({f"tube_{tag}_x{i}": float(v["z"][1, i]) for i in range(6)})
+                pred[f"tube_{tag}_delta1"] = float(v["delta"][1])
+            a = plans["primary"]
             self._plan = (a["z"], a["f"])
-            self._contingency = (c["z"], c["f"])
-            self._tubes = {"primary": a["delta"], "contingency": c["delta"]}
+            self._contingency = {plan: (plans[plan]["z"], plans[plan]["f"])
+                                 for plan in CONTINGENCY}
+            self._tubes = {plan: v["delta"] for plan, v in plans.items()}
             f_cmd = a["f"][0].copy()
-            Z, Zc_out = a["z"], c["z"]
+            Z = a["z"]
         else:
             self._plan = (sd.Zs, sd.Us)
-            self._contingency = (Zc, Fc)
+            self._contingency = shifted
             f_cmd = sd.Us[0].copy()
-            Z, Zc_out = sd.Zs, Zc
+            Z = sd.Zs
         last = np.asarray(obs.last_input, dtype=float)
         u_cmd = inputs_of_forces(f_cmd[:NF], self.model.params, (last[3], last[4]))
         u_cmd = np.clip(u_cmd, self.model.input_lower, self.model.input_upper)
@@ -123,11 +175,16 @@ class RAMPCPlanner(MPCCPlanner):
                    "failures": float(self.failures),
                    "eta_max": float(eta.max()),
                    "delta_N": float(tubes["primary"][-1]),
-                   "delta_N_contingency": float(tubes["contingency"][-1])}
+                   "delta_N_contingency": float(max(tubes[c][-1] for c in CONTINGENCY)),
+                   **{f"delta_N_{c}": float(tubes[c][-1]) for c in CONTINGENCY},
+                   **{f"theta_bar_{i}": float(theta_bar[i]) for i in range(3)},
+                   **{f"eta_{i}": float(eta[i]) for i in range(3)}, **pred}
         extras = self._extras(obs, sd, Z)
-        extras.update({"contingency_xy": Zc_out[:, :2].copy(),
-                       "tube_radius": self.design.eps_o * tubes["primary"],
-                       "contingency_tube_radius": self.design.eps_o * tubes["contingency"],
+        eo = {plan: d.eps_o for plan, d in self.designs.items()}
+        extras.update({"contingency_xy": {c: self._contingency[c][0][:, :2].copy()
+                                          for c in CONTINGENCY},
+                       "tube_radius": eo["primary"] * tubes["primary"],
+                       "contingency_tube_radius": {c: eo[c] * tubes[c] for c in CONTINGENCY},
                        "theta_bar": theta_bar, "eta": eta})
         return ControlOutput(u=u_cmd, roles=dict(self.roles), log=log_row,
                              status=str(res.status), extras=extras)

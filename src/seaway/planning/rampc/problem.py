@@ -1,44 +1,49 @@
 """The contingency RAMPC problem (6.7) as CasADi expressions, in the force inputs.
 
-Two plans, primary (a) and contingency (c), each with states z_k = (x_k, s_k) for
-k = 0..N (s the path parameter of chapter 3, (3.8)), force inputs f_k (forces.py) for
-k = 0..N-1, the scalar tube delta_k (k = 0..N) and the mixed uncertainty w_k
-(k = 0..N-1). Decision vector: [Z_a, F_a, delta_a, w_a, Z_c, F_c, delta_c, w_c].
+Four plans in one problem: the primary plan (a) on the set-membership box
+theta_bar_t +- eta_t (6.19), and one contingency plan per thruster i = l, r, b on the box
+of that thruster's single fault, theta_i in [0, 1] with the others healthy
+(theta_bar = 1 - e_i / 2, eta = e_i / 2). A single thruster fault lies in one of the three
+boxes, so the three plans together cover it (the chapter's (6.4) is their convex hull,
+which adds simultaneous partial faults of two thrusters); one plan on all of (6.4) with a
+scalar tube is infeasible at any useful horizon (docs/rampc.md says why). Each plan has
+states z_k = (x_k, s_k) for k = 0..N (s the path parameter of chapter 3, (3.8)), force
+inputs f_k (forces.py) for k = 0..N-1, the scalar tube delta_k (k = 0..N) and the mixed
+uncertainty w_k (k = 0..N-1). Decision vector: the plans' blocks [Z, F, delta, w] in
+the order of PLANS.
 
-Constraints, for each plan (a with theta_bar_t and the FPS box half-widths eta_t; c with
-theta_bar = (1, 1, 1) and the single-fault set (6.4)):
+Constraints, for each plan with its box (theta_bar, eta):
 
 - (6.7b) z_0 = (y_t, s_t) and delta_0 = n_bar_P (the measured state differs from the
   true one by the noise; set through the variable bounds);
 - (6.7c) x_{k+1} = F(x_k, f_k, theta_bar) (RK4 of the force-input dynamics),
   s_{k+1} = s_k + u_k dk;
 - (6.7d) delta_{k+1} = rho delta_k + w_k;
-- (6.7e) w_k >= d_bar + sum_i eta_i ||G~_i(x_k, f_k)||_P for the primary plan (the exact
-  bound of ||G (theta - theta_bar)||_P over the box theta_bar +- eta, tighter than
-  eta c_B ||G||_P of (6.23)); for the contingency plan, with theta = 1 - l and the loss l
-  in the simplex {l >= 0, sum l <= 1} (exactly Theta_0 of (6.4)), the convex bound is
-  attained at a vertex: w_k >= d_bar + ||G~_i||_P for i = l, r, b. Both add the step's
-  curvature in theta, curv_bar max(eta)^2 ||f_k|| (curv_fault ||f_k||, for theta_bar = 1
-  and a single fault, in the contingency plan). G~_i is column i of
-  dF/dtheta with its position rows turned into the next nominal frame. No L_B delta term:
+- (6.7e) w_k >= d_bar + sum_i (eta_i c_i ||f_k,(i)|| + curv_bar eta_i^2 ||f_k,(i)||^2): the
+  parametric part ||G(x, f) (theta - theta_bar)||_P over the box, bounded through the
+  input gains c_i of the design (column i of dF/dtheta is linear in thruster i's own
+  forces f_(i), TubeDesign.c_G), plus the step's curvature in theta. The bound is convex
+  in the forces and independent of the state. A contingency plan that leaves its
+  thruster idle has no parametric uncertainty at all. No L_B delta term:
   TubeDesign.mixed_uncertainty explains why;
 - (6.7f) the rows of Z (velocities at k = 1..N, forces at k = 0..N-1):
   L_j [x; f] + eps_j delta_k <= l_j;
 - (6.7g) the rule half-spaces (and heading floor) of chapter 3 at k = 1..N, the same data
-  for both plans: a_xy . p_k + a_psi psi_k - b + (eps_o |a_xy| + eps_psi |a_psi|) delta_k <= 0;
+  for every plan: a_xy . p_k + a_psi psi_k - b + (eps_o |a_xy| + eps_psi |a_psi|) delta_k <= 0;
 - (6.7h) 0 <= delta_k <= delta_bar, 0 <= w_k <= w_bar (bounds);
-- (6.7j) f_0^a = f_0^c.
+- (6.7j) the first input f_0 is the same in every plan.
 
 Cost (6.7a): the chapter-3 path-following cost (3.3) on the primary plan, with the input
 term q_thrust |f|^2 + q_lateral (Fy_l^2 + Fy_r^2) in place of the thrust and azimuth
 weights (q_lateral = q_azimuth / 16, the azimuth weight at 4 N of forward thrust, since
-alpha ~ Fy / Fx); the contingency plan's cost is the same scaled by
+alpha ~ Fy / Fx); each contingency plan's cost is the same scaled by
 ``contingency_weight`` (section 6.4: small). The terminal ingredients (6.39)-(6.41) are
 not imposed (docs/rampc.md: no steady state to build them around when following a path).
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import casadi as ca
@@ -46,11 +51,13 @@ import numpy as np
 
 from seaway.planning.problem import HS, NA, NZ, MPCCWeights, ProblemSize
 from seaway.planning.rampc.design import TubeDesign
-from seaway.planning.rampc.forces import NF, force_box
+from seaway.planning.rampc.forces import FORCE_THRUSTER, NF, force_box
 from seaway.planning.rampc.linearization import error_model
-from seaway.vessel.model import NTHETA, NX, VesselModel
+from seaway.vessel.model import NTHETA, NX, THRUSTER_NAMES, VesselModel
 
-PLANS = ("primary", "contingency")
+PLANS = ("primary", *THRUSTER_NAMES)
+CONTINGENCY = PLANS[1:]         # plan of thruster i's fault: PLANS[1 + i]
+PLAN_TAGS = {"primary": "a", "left": "l", "right": "r", "bow": "b"}   # log-key tags
 SMOOTH = 1e-3      # P units: smoothing of the norm in (6.7e)
 
 
@@ -60,20 +67,32 @@ class RAMPCWeights:
     q_lateral: float = MPCCWeights.q_azimuth / 16.0
 
 
+def fault_box(i: int) -> tuple[np.ndarray, np.ndarray]:
+    """(theta_bar, eta) of thruster i's single-fault box: theta_i in [0, 1], others 1."""
+    tb, eta = np.ones(NTHETA), np.zeros(NTHETA)
+    tb[i], eta[i] = 0.5, 0.5
+    return tb, eta
+
+
 class RAMPCProblem:
     """Symbolic problem (6.7): variables w, parameters p, cost, constraints g, bounds."""
 
     def __init__(self, model: VesselModel, size: ProblemSize, weights: MPCCWeights,
-                 design: TubeDesign, rweights: RAMPCWeights | None = None) -> None:
+                 design: TubeDesign | Mapping[str, TubeDesign],
+                 rweights: RAMPCWeights | None = None) -> None:
+        """``design``: one tube design for every plan, or one per plan (keys of PLANS; a
+        missing contingency plan uses the primary's), see :func:`load_designs`."""
+        designs = {"primary": design} if isinstance(design, TubeDesign) else dict(design)
+        self.designs = {plan: designs.get(plan, designs["primary"]) for plan in PLANS}
+        design = self.designs["primary"]
         self.model, self.size, self.weights, self.design = model, size, weights, design
         self.rweights = rweights or RAMPCWeights()
         N, m, dk = size.horizon, size.max_ships, size.dk_s
         self.N, self.m = N, m
-        if abs(design.settings.dt_s - dk) > 1e-12:
+        if any(abs(d.settings.dt_s - dk) > 1e-12 for d in self.designs.values()):
             raise ValueError(f"the tube design is for dt = {design.settings.dt_s} s, the "
                              f"planner's step is {dk} s")
         em = error_model(model, dk, design.settings.substeps)
-        P = ca.DM(design.P)
 
         # parameters: theta_bar (3), eta (3), u_ref, q_u, path reference, half-spaces
         self.n_p = 2 * NTHETA + 2 + 4 * (N + 1) + HS * m * N
@@ -88,11 +107,11 @@ class RAMPCProblem:
 
         # one plan's block of the decision vector
         self.block = (N + 1) * NZ + N * NF + (N + 1) + N
-        self.n_w = 2 * self.block
+        self.n_w = len(PLANS) * self.block
         wv = ca.SX.sym("w", self.n_w)
         Af, bf = force_box(model.params, forward_deg=design.settings.forward_deg,
                            reverse=design.settings.reverse)
-        Ls, ls, eps = design.L_s, design.l_s, design.eps_s
+        Ls, ls = design.L_s, design.l_s
         state_rows = [j for j in range(len(ls)) if not np.any(Ls[j, NX:])]
         force_rows = [j for j in range(len(ls)) if not np.any(Ls[j, :NX])]
         w_ = weights
@@ -129,7 +148,14 @@ class RAMPCProblem:
             D = [wv[i_d[k]] for k in range(N + 1)]
             W = [wv[i_w[k]] for k in range(N)]
             F0.append(Fk[0])
-            theta = th_bar if plan == "primary" else ca.DM.ones(NTHETA)
+            design = self.designs[plan]
+            eps = design.eps_s
+            if plan == "primary":
+                theta, box = th_bar, eta
+            else:
+                i_fault = PLANS.index(plan) - 1
+                theta = ca.DM(fault_box(i_fault)[0])
+                box = ca.DM(fault_box(i_fault)[1])
             scale = 1.0 if plan == "primary" else rw.contingency_weight
             for k in range(N):
                 x, f = Z[k][:NX], Fk[k]
@@ -143,26 +169,15 @@ class RAMPCProblem:
                 lbg += [0.0]
                 ubg += [0.0]
                 tag(f"{plan} tube {k}")
-                # (6.7e): columns of dF/dtheta, position rows in the next nominal frame
-                G = em.G(x, f, theta)
-                c, s = ca.cos(Z[k + 1][2]), ca.sin(Z[k + 1][2])
-                rot = ca.vertcat(ca.horzcat(c, s), ca.horzcat(-s, c))
-                Gt = ca.vertcat(rot @ G[0:2, :], G[2:, :])
-                # smoothed at G = 0 (zero force): sqrt(q + s^2) <= ||G_i||_P + s, so the
-                # bound only gets more conservative, by SMOOTH
-                norms = [ca.sqrt(ca.bilin(P, Gt[:, i], Gt[:, i]) + SMOOTH ** 2)
-                         for i in range(NTHETA)]
-                fn = ca.sqrt(ca.sumsqr(f) + SMOOTH ** 2)         # ||f||_2, smoothed upwards
-                if plan == "primary":
-                    g += [W[k] - design.d_bar - sum(eta[i] * norms[i] for i in range(NTHETA))
-                          - design.curv_bar * ca.mmax(eta) ** 2 * fn]
-                    lbg += [0.0]
-                    ubg += [np.inf]
-                else:
-                    g += [W[k] - design.d_bar - design.curv_fault * fn - norms[i]
-                          for i in range(NTHETA)]
-                    lbg += [0.0] * NTHETA
-                    ubg += [np.inf] * NTHETA
+                # (6.7e), smoothed at zero force: sqrt(q + s^2) <= ||.|| + s, so the bound
+                # only gets more conservative, by SMOOTH per term
+                fi = [ca.sqrt(sum(f[j] ** 2 for j in range(NF) if FORCE_THRUSTER[j] == i)
+                              + SMOOTH ** 2) for i in range(NTHETA)]
+                g += [W[k] - design.d_bar
+                      - sum(box[i] * float(design.c_G[i]) * fi[i]
+                            + design.curv_bar * box[i] ** 2 * fi[i] ** 2 for i in range(NTHETA))]
+                lbg += [0.0]
+                ubg += [np.inf]
                 tag(f"{plan} w bound {k}")
                 # (6.7f): force rows with delta_k
                 for j in force_rows:
@@ -186,10 +201,11 @@ class RAMPCProblem:
                     lbg += [-np.inf]
                     ubg += [0.0]
                     tag(f"{plan} half-space {i} {k}")
-        g += [F0[0] - F0[1]]                                          # (6.7j)
-        lbg += [0.0] * NF
-        ubg += [0.0] * NF
-        tag("shared first input")
+        for b in range(1, len(PLANS)):                                # (6.7j)
+            g += [F0[0] - F0[b]]
+            lbg += [0.0] * NF
+            ubg += [0.0] * NF
+            tag("shared first input")
         self.g_labels = labels
         self.w, self.p, self.cost = wv, p, cost
         self.g = ca.vertcat(*g)
@@ -199,22 +215,21 @@ class RAMPCProblem:
         pm = model.params
         f_max = float(np.sqrt(2 * pm.tau_lr_max_N ** 2 + pm.tau_b_max_N ** 2)) + SMOOTH
         for plan in PLANS:
-            ix = self.index[plan]
+            ix, design = self.index[plan], self.designs[plan]
             self._lbw[ix["delta"]], self._ubw[ix["delta"]] = 0.0, design.delta_bar
-            # (6.7h): w_bar large enough for both plans (primary: eta <= 1 per axis)
+            # (6.7h): w_bar large enough for every plan (eta <= 1 per axis)
             self._lbw[ix["w"]], self._ubw[ix["w"]] = 0.0, (
-                design.d_bar + design.c_B * design.G_max
-                + f_max * max(design.curv_bar, design.curv_fault))
+                design.d_bar + f_max * float(np.sum(design.c_G)) + f_max ** 2 * design.curv_bar)
         self.force_polytope = (Af, bf)
 
     # -- numeric helpers -----------------------------------------------------------------
     def bounds(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Variable bounds with z_0 = z0 and delta_0 = n_bar_P in both plans (6.7b)."""
+        """Variable bounds with z_0 = z0 and delta_0 = n_bar_P in every plan (6.7b)."""
         lb, ub = self._lbw.copy(), self._ubw.copy()
         for plan in PLANS:
             ix = self.index[plan]
             lb[ix["z"][0]] = ub[ix["z"][0]] = z0
-            d0 = min(self.design.n_bar, self.design.delta_bar)
+            d0 = min(self.designs[plan].n_bar, self.designs[plan].delta_bar)
             lb[ix["delta"][0]] = ub[ix["delta"][0]] = d0
         return lb, ub
 
