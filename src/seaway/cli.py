@@ -153,6 +153,10 @@ def _run(args: argparse.Namespace) -> int:
                       run.config, run.diagnoser, progress=progress)
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(result, scenario_file=str(args.scenario))
+    from seaway.planning.rampc.validation import summary_entry
+
+    if (tubes := summary_entry(run.controller, result)) is not None:   # chapter 6
+        summary["tube_checks"] = tubes
     write_summary(summary, out / "summary.json")
     write_trajectory(result, out / "trajectory.csv")
     written = ["summary.json", "trajectory.csv"]
@@ -160,10 +164,11 @@ def _run(args: argparse.Namespace) -> int:
         from seaway.viz.plots import plot_run
 
         written += [p.name for p in plot_run(result, out)]
-        from seaway.viz import active_fdi, setmembership  # each: [] for other diagnosers
+        from seaway.viz import active_fdi, rampc, setmembership
 
-        for mod in (active_fdi, setmembership):
+        for mod in (active_fdi, setmembership):        # each: [] for other diagnosers
             written += [p.name for p in mod.plot_diagnosis(run.diagnoser, result, out)]
+        written += [p.name for p in rampc.plot_rampc(run.controller, result, out)]
     if args.animate:
         from seaway.viz.animate import animate_run
 

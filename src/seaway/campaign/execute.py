@@ -14,6 +14,7 @@ from typing import Any
 
 from seaway import __version__
 from seaway.campaign.scoring import score_run, transit_scores
+from seaway.planning.rampc.validation import summary_entry
 from seaway.scenarios.loader import build_run, validate_mapping
 from seaway.sim.loop import simulate
 from seaway.sim.records import summarize
@@ -59,6 +60,8 @@ def execute_run(run: dict[str, Any]) -> dict[str, Any]:
         result = simulate(sc.name, built.plant, built.x0, built.path, built.ships,
                           built.controller, built.config, built.diagnoser)
         summary = summarize(result, scenario_file=run.get("source"))
+        if (tubes := summary_entry(built.controller, result)) is not None:   # chapter 6
+            summary["tube_checks"] = tubes
         scores, ships = score_run(result, summary, run.get("ship_plans"))
         scores.update(transit_scores(summary, float(built.path.length),
                                      sc.ego.reference_speed, sc.ego.goal_radius))

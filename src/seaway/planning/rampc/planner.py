@@ -143,7 +143,12 @@ class RAMPCPlanner(MPCCPlanner):
                  **{plan: self._tube_guess(F, Z, plan) for plan, (Z, F) in shifted.items()}}
         p = self.prob.parameters(theta_bar, eta, self.u_ref, sd.q_u, sd.ref, sd.L, sd.lv)
         lbw, ubw = self.prob.bounds(sd.z0)
-        res: PlanResult = self.backend.solve(p, lbw, ubw, WarmStart(self.prob.pack(guess)))
+        # the previous solve's multipliers, unshifted (a receding horizon changes them
+        # slowly); none after an isolation, when the primary plan is re-seeded
+        lam_g, lam_x = (None, None) if newly else self._duals
+        res: PlanResult = self.backend.solve(p, lbw, ubw,
+                                             WarmStart(self.prob.pack(guess), lam_g, lam_x))
+        self._duals = (res.lam_g, res.lam_x) if res.usable else (None, None)
         if res.status is not SolveStatus.OK:
             self.failures += 1
         pred: dict[str, float] = {}

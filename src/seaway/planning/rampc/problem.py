@@ -58,7 +58,7 @@ from seaway.vessel.model import NTHETA, NX, THRUSTER_NAMES, VesselModel
 PLANS = ("primary", *THRUSTER_NAMES)
 CONTINGENCY = PLANS[1:]         # plan of thruster i's fault: PLANS[1 + i]
 PLAN_TAGS = {"primary": "a", "left": "l", "right": "r", "bow": "b"}   # log-key tags
-SMOOTH = 1e-3      # P units: smoothing of the norm in (6.7e)
+SMOOTH = 1e-2      # N: smoothing of the force norms in (6.7e)
 
 
 @dataclass(frozen=True)
@@ -176,8 +176,10 @@ class RAMPCProblem:
                 g += [W[k] - design.d_bar
                       - sum(box[i] * float(design.c_G[i]) * fi[i]
                             + design.curv_bar * box[i] ** 2 * fi[i] ** 2 for i in range(NTHETA))]
+                # with equality: every constraint is monotone in delta, so w at its bound
+                # loses no solution and leaves the tube no slack to wander in
                 lbg += [0.0]
-                ubg += [np.inf]
+                ubg += [0.0]
                 tag(f"{plan} w bound {k}")
                 # (6.7f): force rows with delta_k
                 for j in force_rows:

@@ -89,4 +89,13 @@ def tube_checks(result: RunResult, design: TubeDesign | Mapping[str, TubeDesign]
     return out
 
 
-__all__ = ["PlanCheck", "tube_checks"]
+def summary_entry(controller: object, result: RunResult) -> dict | None:
+    """``summary.json``'s "tube_checks" for a RAMPC run (None for other controllers)."""
+    from seaway.planning.rampc.planner import RAMPCPlanner
+
+    if not isinstance(controller, RAMPCPlanner) or controller._prob is None:
+        return None
+    return {plan: c.as_dict() for plan, c in tube_checks(result, controller.designs).items()}
+
+
+__all__ = ["PlanCheck", "tube_checks", "summary_entry"]

@@ -1,0 +1,236 @@
+"""Chapter 6 validation campaign: a thruster fails during an encounter; three planners
+on the same runs; writes docs/validation-ch6.md (``make validation-ch6``).
+
+    .venv/bin/python benchmarks/validation_ch6.py [--per-case K] [--jobs 2] [--out DIR]
+
+Runs: three encounters (head-on, give-way crossing from starboard, the six-ship run)
+x three thrusters (left, right, bow) x effectiveness {0, 0.2} x K fault times spread over
+the encounter (default K = 6: 108 runs per planner), each with a set-membership
+diagnoser, the disturbance and noise of ``BOUND`` and ``NOISE``, and seed = run index.
+Planners, on the same runs:
+
+- (a) ``mpcc``: the chapter-3 MPCC (RTI), planning on the healthy model;
+- (b) ``mpcc_adapted``: the same with the model adapted to the set-membership estimate
+  (``adapt_to_estimate``: the primary plan only);
+- (c) ``rampc``: the contingency RAMPC of chapter 6 (one primary and three contingency
+  plans, horizon ``RAMPC_HORIZON``).
+
+The results are a seaway campaign (Parquet, resumable: a second call only runs what is
+missing) in ``--out``; the Markdown page is regenerated from them every time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import json
+import math
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+ROOT = Path(__file__).resolve().parents[1]
+#: a fiftieth of section 5.8's bounds (x, y, psi, u, v, r per sample): with chapter 5's own
+#: bounds the tube outgrows the force limits within a few steps (docs/rampc.md)
+BOUND = [0.0004, 0.0006, 0.00006, 0.0004, 0.0006, 0.0002]
+NOISE = [0.0002, 0.0002, 0.00002, 0.00014, 0.0001, 0.00024]
+RAMPC_HORIZON = 16
+#: base scenario, duration (s) and the window of fault times (s): from the other ship's
+#: entry into the encounter radius to shortly before the closest approach
+ENCOUNTERS = {
+    "head_on": ("head_on.yaml", 75.0, (18.0, 28.0)),
+    "starboard_crossing": ("starboard_crossing.yaml", 75.0, (14.0, 26.0)),
+    "six_ship_encounter": ("six_ship_encounter.yaml", 110.0, (20.0, 60.0)),
+}
+THRUSTERS = ("left", "right", "bow")
+EFFECTIVENESS = (0.0, 0.2)
+PLANNERS = {
+    "mpcc": {"type": "mpcc", "backend": "rti", "adapt_to_estimate": False},
+    "mpcc_adapted": {"type": "mpcc", "backend": "rti", "adapt_to_estimate": True},
+    "rampc": {"type": "rampc", "horizon": RAMPC_HORIZON, "fault_force_N": 2.0},
+}
+
+
+def scenario_files(folder: Path, per_case: int) -> list[Path]:
+    """Write the runs' scenario files (one per encounter x thruster x effectiveness x time)."""
+    folder.mkdir(parents=True, exist_ok=True)
+    files = []
+    index = 0
+    for enc, (base, duration, (t0, t1)) in ENCOUNTERS.items():
+        doc0 = yaml.safe_load((ROOT / "scenarios" / base).read_text(encoding="utf-8"))
+        times = np.linspace(t0, t1, per_case) if per_case > 1 else [0.5 * (t0 + t1)]
+        for thr in THRUSTERS:
+            for eff in EFFECTIVENESS:
+                for tf in times:
+                    index += 1
+                    doc = copy.deepcopy(doc0)
+                    name = f"{enc}_{thr}_{int(round(eff * 100)):02d}_t{tf:05.1f}"
+                    doc.update(name=name.replace(".", "_"), duration=duration, seed=index,
+                               description=f"{enc}: {thr} thruster at {eff} from {tf:.1f} s")
+                    doc["faults"] = [{"thruster": thr, "effectiveness": float(eff),
+                                      "time": round(float(tf), 2)}]
+                    doc["environment"] = {
+                        "disturbance": {"distribution": "uniform", "enters": "state",
+                                        "bound": BOUND},
+                        "noise": {"distribution": "uniform", "bound": NOISE}}
+                    doc["diagnosis"] = {"type": "set_membership", "phi": 1}
+                    path = folder / f"{doc['name']}.yaml"
+                    path.write_text(yaml.safe_dump(doc, sort_keys=False), encoding="utf-8")
+                    files.append(path)
+    return files
+
+
+def campaign_spec(files: list[Path]) -> dict:
+    return {"name": "validation_ch6",
+            "description": "Chapter 6: a thruster fails during an encounter; (a) MPCC, "
+                           "(b) MPCC adapted to the estimate, (c) contingency RAMPC.",
+            "scenarios": [{"name": "fault_encounters", "files": [str(f) for f in files]}],
+            "planners": [{"name": k, "planner": v} for k, v in PLANNERS.items()],
+            "diagnosers": [{"name": "set_membership", "diagnosis": None}]}
+
+
+def _num(v) -> float | None:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        return None
+    return f if math.isfinite(f) else None
+
+
+def _pct(vals: list[float | None], q: float) -> str:
+    v = [x for x in vals if x is not None]
+    return f"{np.percentile(v, q):.2f}" if v else "–"
+
+
+def table(rows: list[dict]) -> tuple[list[str], dict]:
+    """The comparison table (Markdown lines) and its numbers per planner."""
+    by: dict[str, list[dict]] = {}
+    for r in rows:
+        by.setdefault(r["planner_name"], []).append(r)
+    head = ("| planner | runs | errors | collisions | min clearance p5 / median (m) | "
+            "runs passing every COLREG check | failed or relaxed solves (steps) | "
+            "tube violations (steps, any plan) | cross-track mean (m) | goal reached | "
+            "time to goal median (s) | solve median / p95 (ms) |")
+    lines = [head, "|" + "---|" * 12]
+    stats = {}
+    for name in PLANNERS:
+        rs = by.get(name, [])
+        ok = [r for r in rs if not r.get("error")]
+        clear = [_num(r.get("score.min_hull_clearance_m")) for r in ok]
+        coll = sum(bool(r.get("collided")) for r in ok)
+        comp = sum(r.get("score.compliance_passed") is True for r in ok)
+        tube_steps = 0
+        tube_viol = 0
+        viol_steps = 0
+        for r in ok:
+            for plan in ("primary", "left", "right", "bow"):
+                tube_steps += int(_num(r.get(f"tube_checks.{plan}.steps")) or 0)
+                tube_viol += int(_num(r.get(f"tube_checks.{plan}.violations")) or 0)
+            viol_steps += int(_num(r.get("solver_failures")) or 0)
+        goal = sum(r.get("reached_goal") is True for r in ok)
+        tgoal = [_num(r.get("goal_time")) for r in ok]
+        xte = [_num(r.get("cross_track_error.mean")) for r in ok]
+        sm = [_num(r.get("solve_time_ms.median")) for r in ok]
+        sp = [_num(r.get("solve_time_ms.p95")) for r in ok]
+        tube = f"{tube_viol} of {tube_steps}" if name == "rampc" else "n/a"
+        lines.append(
+            f"| ({'abc'[list(PLANNERS).index(name)]}) {name} | {len(rs)} | "
+            f"{len(rs) - len(ok)} | {coll} | {_pct(clear, 5)} / {_pct(clear, 50)} | "
+            f"{comp} | {viol_steps} | {tube} | {_pct(xte, 50)} | {goal} | "
+            f"{_pct(tgoal, 50)} | {_pct(sm, 50)} / {_pct(sp, 95)} |")
+        stats[name] = {"runs": len(rs), "errors": len(rs) - len(ok), "collisions": coll,
+                       "tube_violations": tube_viol, "tube_steps": tube_steps}
+    return lines, stats
+
+
+def pairs(rows: list[dict]) -> list[str]:
+    """Runs where (a) collides or loses clearance, and what (c) did on the same run."""
+    by: dict[str, dict[str, dict]] = {}
+    for r in rows:
+        by.setdefault(r["scenario"], {})[r["planner_name"]] = r
+    out = []
+    for sc, d in sorted(by.items()):
+        a, c = d.get("mpcc"), d.get("rampc")
+        if a is None or c is None or a.get("error"):
+            continue
+        ca = _num(a.get("score.min_hull_clearance_m"))
+        cc = _num(c.get("score.min_hull_clearance_m"))
+        if a.get("collided") or (ca is not None and ca < 0.5):
+            out.append(f"| {sc} | {'yes' if a.get('collided') else 'no'} | "
+                       f"{'–' if ca is None else f'{ca:.2f}'} | "
+                       f"{'error' if c.get('error') else ('yes' if c.get('collided') else 'no')}"
+                       f" | {'–' if cc is None else f'{cc:.2f}'} |")
+    return out
+
+
+def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
+    lines, stats = table(rows)
+    pair_rows = pairs(rows)
+    md = ["# Chapter 6 validation: a thruster fails during an encounter", "",
+          "Generated by `make validation-ch6` (`benchmarks/validation_ch6.py`) from the "
+          f"campaign results in `{meta['out']}`; do not edit by hand. Machine: "
+          f"{meta['machine']}, Python {meta['python']}; wall time {meta['wall_s']:.0f} s "
+          f"with --jobs {meta['jobs']}.", "",
+          "Runs: " + ", ".join(ENCOUNTERS) + f" x thruster {{{', '.join(THRUSTERS)}}} x "
+          f"effectiveness {{{', '.join(str(e) for e in EFFECTIVENESS)}}} x "
+          f"{meta['per_case']} fault times spread over each encounter, a set-membership "
+          "diagnoser (chapter 5), disturbance bound "
+          f"{BOUND} and noise bound {NOISE} per sample (a fiftieth of section 5.8's; "
+          "[rampc.md](rampc.md) says why), the same seeds for all three planners. "
+          f"(c) plans over {RAMPC_HORIZON} steps (4 s), (a) and (b) over 41.", "",
+          *lines, "",
+          "*tube violations*: steps at which the true next state left a plan's one-step "
+          "tube while the true parameters were in that plan's box "
+          "(`seaway.planning.rampc.validation.tube_checks`), summed over the four plans; "
+          "*failed or relaxed solves*: steps whose solve did not return a plan that "
+          "satisfies every (for (c): tightened) constraint; the planner then applies its "
+          "shifted previous plan. Clearance is hull to hull.", ""]
+    if pair_rows:
+        md += ["Runs where (a) collides or passes closer than 0.5 m, and (c) on the same "
+               "run:", "", "| run | (a) collided | (a) clearance (m) | (c) collided | "
+               "(c) clearance (m) |", "|---|---|---|---|---|", *pair_rows, ""]
+    else:
+        md += ["(a) neither collided nor passed closer than 0.5 m in any run.", ""]
+    fig = meta.get("figure")
+    if fig:
+        md += ["Primary and contingency plans with their tubes (like figure 6.2), from "
+               f"`scenarios/head_on_fault_rampc.yaml`: ![tubes]({fig})", "",
+               f"![tube check]({meta['figure_check']})", ""]
+    md += ["Raw numbers: " + json.dumps(stats), ""]
+    out_md.write_text("\n".join(md), encoding="utf-8")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--per-case", type=int, default=6, help="fault times per case")
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--out", default=str(ROOT / "out" / "validation_ch6"))
+    ap.add_argument("--doc", default=str(ROOT / "docs" / "validation-ch6.md"))
+    args = ap.parse_args(argv)
+    from seaway.campaign import run_campaign
+    from seaway.campaign.store import ResultStore
+
+    out = Path(args.out)
+    files = scenario_files(out / "scenarios", args.per_case)
+    spec_path = out / "validation_ch6.yaml"
+    spec_path.write_text(yaml.safe_dump(campaign_spec(files), sort_keys=False))
+    t0 = time.perf_counter()
+    run_campaign(spec_path, out, jobs=args.jobs, progress=sys.stderr.isatty())
+    wall = time.perf_counter() - t0
+    table_ = ResultStore(out).load()
+    rows = table_.to_pylist() if table_ is not None else []
+    meta = {"out": str(out.relative_to(ROOT)) if out.is_relative_to(ROOT) else str(out),
+            "machine": f"{platform.machine()} ({platform.processor() or 'cpu'})",
+            "python": platform.python_version(), "wall_s": wall, "jobs": args.jobs,
+            "per_case": args.per_case}
+    write_page(rows, Path(args.doc), meta)
+    print(f"wrote {args.doc} ({len(rows)} runs)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
