@@ -3,7 +3,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed-test
 
-.PHONY: demo test bench lint clean venv
+.PHONY: demo test bench lint clean venv validation-ch6
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -27,6 +27,11 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python benchmarks/run_all.py
+
+# chapter 6: a thruster fails during an encounter, (a) MPCC, (b) adapted MPCC, (c) RAMPC;
+# regenerates docs/validation-ch6.md (hours on 2 cores at the default 108 runs per planner)
+validation-ch6: $(STAMP)
+	$(BIN)/python benchmarks/validation_ch6.py --jobs 2 $(ARGS)
 
 lint: $(STAMP)
 	$(BIN)/ruff check src tests benchmarks

@@ -42,8 +42,8 @@ RAMPC_HORIZON = 16
 #: base scenario, duration (s) and the window of fault times (s): from the other ship's
 #: entry into the encounter radius to shortly before the closest approach
 ENCOUNTERS = {
-    "head_on": ("head_on.yaml", 75.0, (18.0, 28.0)),
-    "starboard_crossing": ("starboard_crossing.yaml", 75.0, (14.0, 26.0)),
+    "head_on": ("head_on.yaml", 90.0, (18.0, 28.0)),
+    "starboard_crossing": ("starboard_crossing.yaml", 90.0, (14.0, 26.0)),
     "six_ship_encounter": ("six_ship_encounter.yaml", 110.0, (20.0, 60.0)),
 }
 THRUSTERS = ("left", "right", "bow")
@@ -55,12 +55,16 @@ PLANNERS = {
 }
 
 
-def scenario_files(folder: Path, per_case: int) -> list[Path]:
+def scenario_files(folder: Path, per_case: int, encounters: tuple[str, ...] = tuple(ENCOUNTERS)
+                   ) -> list[Path]:
     """Write the runs' scenario files (one per encounter x thruster x effectiveness x time)."""
     folder.mkdir(parents=True, exist_ok=True)
     files = []
     index = 0
     for enc, (base, duration, (t0, t1)) in ENCOUNTERS.items():
+        if enc not in encounters:
+            index += len(THRUSTERS) * len(EFFECTIVENESS) * per_case
+            continue
         doc0 = yaml.safe_load((ROOT / "scenarios" / base).read_text(encoding="utf-8"))
         times = np.linspace(t0, t1, per_case) if per_case > 1 else [0.5 * (t0 + t1)]
         for thr in THRUSTERS:
@@ -175,7 +179,7 @@ def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
           f"campaign results in `{meta['out']}`; do not edit by hand. Machine: "
           f"{meta['machine']}, Python {meta['python']}; wall time {meta['wall_s']:.0f} s "
           f"with --jobs {meta['jobs']}.", "",
-          "Runs: " + ", ".join(ENCOUNTERS) + f" x thruster {{{', '.join(THRUSTERS)}}} x "
+          "Runs: " + ", ".join(meta["encounters"]) + f" x thruster {{{', '.join(THRUSTERS)}}} x "
           f"effectiveness {{{', '.join(str(e) for e in EFFECTIVENESS)}}} x "
           f"{meta['per_case']} fault times spread over each encounter, a set-membership "
           "diagnoser (chapter 5), disturbance bound "
@@ -200,6 +204,8 @@ def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
         md += ["Primary and contingency plans with their tubes (like figure 6.2), from "
                f"`scenarios/head_on_fault_rampc.yaml`: ![tubes]({fig})", "",
                f"![tube check]({meta['figure_check']})", ""]
+    if meta.get("showcase"):
+        md += ["The shipped scenario's summary: `" + json.dumps(meta["showcase"]) + "`", ""]
     md += ["Raw numbers: " + json.dumps(stats), ""]
     out_md.write_text("\n".join(md), encoding="utf-8")
 
@@ -210,12 +216,18 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "out" / "validation_ch6"))
     ap.add_argument("--doc", default=str(ROOT / "docs" / "validation-ch6.md"))
+    ap.add_argument("--encounters", default=",".join(ENCOUNTERS),
+                    help="comma-separated subset of " + ", ".join(ENCOUNTERS))
     args = ap.parse_args(argv)
     from seaway.campaign import run_campaign
     from seaway.campaign.store import ResultStore
 
     out = Path(args.out)
-    files = scenario_files(out / "scenarios", args.per_case)
+    encounters = tuple(e for e in args.encounters.split(",") if e)
+    unknown = [e for e in encounters if e not in ENCOUNTERS]
+    if unknown:
+        ap.error(f"--encounters: unknown {unknown}; choose from {list(ENCOUNTERS)}")
+    files = scenario_files(out / "scenarios", args.per_case, encounters)
     spec_path = out / "validation_ch6.yaml"
     spec_path.write_text(yaml.safe_dump(campaign_spec(files), sort_keys=False))
     t0 = time.perf_counter()
@@ -226,7 +238,26 @@ def main(argv: list[str] | None = None) -> int:
     meta = {"out": str(out.relative_to(ROOT)) if out.is_relative_to(ROOT) else str(out),
             "machine": f"{platform.machine()} ({platform.processor() or 'cpu'})",
             "python": platform.python_version(), "wall_s": wall, "jobs": args.jobs,
-            "per_case": args.per_case}
+            "per_case": args.per_case, "encounters": encounters}
+    # the shipped scenario, for the figures
+    import shutil
+
+    from seaway.cli import main as seaway
+
+    show = out / "showcase"
+    seaway(["run", str(ROOT / "scenarios" / "head_on_fault_rampc.yaml"), "--out", str(show),
+            "--quiet"])
+    img = Path(args.doc).parent / "img"
+    img.mkdir(exist_ok=True)
+    for name in ("rampc_tubes.png", "rampc_tube_check.png"):
+        if (show / name).exists():
+            shutil.copy(show / name, img / f"validation-ch6-{name}")
+    meta["figure"] = "img/validation-ch6-rampc_tubes.png"
+    meta["figure_check"] = "img/validation-ch6-rampc_tube_check.png"
+    summary = json.loads((show / "summary.json").read_text())
+    meta["showcase"] = {k: summary.get(k) for k in ("collided", "min_clearance", "goal_time",
+                                                    "solver_failures", "tube_checks",
+                                                    "faults", "solve_time_ms")}
     write_page(rows, Path(args.doc), meta)
     print(f"wrote {args.doc} ({len(rows)} runs)")
     return 0

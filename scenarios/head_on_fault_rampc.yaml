@@ -9,7 +9,7 @@
 schema_version: 1
 name: head_on_fault_rampc
 description: Head-on encounter, left azimuth lost at 22 s, contingency RAMPC (chapter 6).
-duration: 75.0           # s
+duration: 90.0           # s
 dt: 0.25                 # s, control and measurement period = the planner's dk
 seed: 1
 ego:

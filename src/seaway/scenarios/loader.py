@@ -201,8 +201,10 @@ def build_controller(sc: Scenario, model: VesselModel, path: RefPath) -> Control
             grid_points=pl.design_grid_points, fault_force_N=pl.fault_force_N),
             progress=True)
         return RAMPCPlanner(model, path, sc.ego.reference_speed, sc.dt, design, RAMPCSettings(
-            mpcc=MPCCSettings(**common), max_wall_time_s=pl.max_wall_time_s,
-            weights=RAMPCWeights(contingency_weight=pl.contingency_weight)))
+            mpcc=MPCCSettings(**common), max_iter=pl.max_iter,
+            max_wall_time_s=pl.max_wall_time_s,
+            weights=RAMPCWeights(contingency_weight=pl.contingency_weight,
+                                 contingency_floors=pl.contingency_floors)))
     settings = MPCCSettings(
         **common, honour_reconfigure=pl.honour_reconfigure,
         adapt_to_estimate=pl.adapt_to_estimate,

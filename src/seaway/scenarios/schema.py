@@ -192,8 +192,8 @@ class MPCCPlannerSpec(_Strict):
 
 class RAMPCPlannerSpec(_Strict):
     """The chapter-6 contingency RAMPC (docs/rampc.md): chapter 3's rules and cost, a
-    primary plan on the set-membership estimate and a contingency plan robust to any
-    single thruster fault, sharing their first input. The tube design is computed from
+    primary plan on the set-membership estimate and one contingency plan per thruster,
+    robust to that thruster's fault, all sharing their first input. The tube design is computed from
     the scenario's disturbance and noise bounds at first use (about a minute) and cached."""
 
     type: Literal["rampc"]
@@ -208,7 +208,10 @@ class RAMPCPlannerSpec(_Strict):
     # the tube metric is shaped for losing this much force of one thruster component (N)
     fault_force_N: NonNegFloat = 2.0
     design_grid_points: Annotated[int, Field(ge=1, le=2000)] = 40
-    max_wall_time_s: PositiveFloat = 2.0
+    # IPOPT's iteration cap per solve (deterministic); the wall-time cap is a safety net
+    max_iter: Annotated[int, Field(ge=1, le=100_000)] = 300
+    max_wall_time_s: PositiveFloat = 30.0
+    contingency_floors: bool = False     # heading floors in the contingency plans too
 
 
 PlannerSpec = Annotated[LOSPlanner | MPCCPlannerSpec | RAMPCPlannerSpec,  # type: ignore

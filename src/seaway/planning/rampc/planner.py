@@ -42,7 +42,8 @@ from seaway.vessel.model import HEALTHY, THRUSTER_NAMES, VesselModel
 class RAMPCSettings:
     mpcc: MPCCSettings = field(default_factory=MPCCSettings)
     weights: RAMPCWeights = field(default_factory=RAMPCWeights)
-    max_wall_time_s: float = 2.0
+    max_iter: int = 300                   # IPOPT iterations per solve (deterministic)
+    max_wall_time_s: float = 30.0         # a safety net; results then depend on the machine
 
 
 def fps_box(flags: dict) -> tuple[np.ndarray, np.ndarray] | None:
@@ -98,7 +99,8 @@ class RAMPCPlanner(MPCCPlanner):
             cfg = self.rcfg.mpcc
             self._prob = RAMPCProblem(self.model, cfg.size, cfg.weights, self._designs,
                                       self.rcfg.weights)
-            self.backend = IpoptBackend(self._prob, max_wall_time_s=self.rcfg.max_wall_time_s)
+            self.backend = IpoptBackend(self._prob, max_iter=self.rcfg.max_iter,
+                                        max_wall_time_s=self.rcfg.max_wall_time_s)
         return self._prob
 
     def _initial_guess(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -30,6 +30,8 @@ Constraints, for each plan with its box (theta_bar, eta):
   L_j [x; f] + eps_j delta_k <= l_j;
 - (6.7g) the rule half-spaces (and heading floor) of chapter 3 at k = 1..N, the same data
   for every plan: a_xy . p_k + a_psi psi_k - b + (eps_o |a_xy| + eps_psi |a_psi|) delta_k <= 0;
+  the heading floors (a_xy = 0) bind the contingency plans only with
+  ``RAMPCWeights.contingency_floors``;
 - (6.7h) 0 <= delta_k <= delta_bar, 0 <= w_k <= w_bar (bounds);
 - (6.7j) the first input f_0 is the same in every plan.
 
@@ -64,6 +66,10 @@ SMOOTH = 1e-2      # N: smoothing of the force norms in (6.7e)
 @dataclass(frozen=True)
 class RAMPCWeights:
     contingency_weight: float = 0.01
+    #: the chapter-3 heading floors (the readily apparent turn, docs/planner.md) also in
+    #: the contingency plans; off by default: a plan for a lost thruster may turn more
+    #: slowly, and what it must keep are the rule half-spaces (collision and passing side)
+    contingency_floors: bool = False
     q_lateral: float = MPCCWeights.q_azimuth / 16.0
 
 
@@ -198,8 +204,13 @@ class RAMPCProblem:
                     a = hs[HS * i:HS * i + NA, k - 1]
                     tight = design.eps_o * ca.sqrt(a[0] ** 2 + a[1] ** 2 + 1e-12) \
                         + design.eps_psi * ca.fabs(a[2])
-                    g += [a[0] * Z[k][0] + a[1] * Z[k][1] + a[2] * Z[k][2]
-                          - hs[HS * i + NA, k - 1] + tight * D[k]]
+                    row = (a[0] * Z[k][0] + a[1] * Z[k][1] + a[2] * Z[k][2]
+                           - hs[HS * i + NA, k - 1] + tight * D[k])
+                    if plan != "primary" and not rw.contingency_floors:
+                        # heading floors (rows with a_xy = 0) bind the primary plan only
+                        q = a[0] ** 2 + a[1] ** 2
+                        row = row * q / (q + 1e-12)
+                    g += [row]
                     lbg += [-np.inf]
                     ubg += [0.0]
                     tag(f"{plan} half-space {i} {k}")
