@@ -216,13 +216,16 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--out", default=str(ROOT / "out" / "validation_ch6"))
     ap.add_argument("--doc", default=str(ROOT / "docs" / "validation-ch6.md"))
+    ap.add_argument("--showcase-from", default="",
+                    help="figures from this finished `seaway run` of head_on_fault_rampc "
+                         "instead of running it again")
     ap.add_argument("--encounters", default=",".join(ENCOUNTERS),
                     help="comma-separated subset of " + ", ".join(ENCOUNTERS))
     args = ap.parse_args(argv)
     from seaway.campaign import run_campaign
     from seaway.campaign.store import ResultStore
 
-    out = Path(args.out)
+    out = Path(args.out).resolve()
     encounters = tuple(e for e in args.encounters.split(",") if e)
     unknown = [e for e in encounters if e not in ENCOUNTERS]
     if unknown:
@@ -244,9 +247,10 @@ def main(argv: list[str] | None = None) -> int:
 
     from seaway.cli import main as seaway
 
-    show = out / "showcase"
-    seaway(["run", str(ROOT / "scenarios" / "head_on_fault_rampc.yaml"), "--out", str(show),
-            "--quiet"])
+    show = Path(args.showcase_from) if args.showcase_from else out / "showcase"
+    if not args.showcase_from:
+        seaway(["run", str(ROOT / "scenarios" / "head_on_fault_rampc.yaml"), "--out",
+                str(show), "--quiet"])
     img = Path(args.doc).parent / "img"
     img.mkdir(exist_ok=True)
     for name in ("rampc_tubes.png", "rampc_tube_check.png"):
