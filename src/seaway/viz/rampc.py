@@ -2,10 +2,10 @@
 
 Drawn from a RAMPC run's per-step extras and logs:
 
-- ``rampc_tubes.png`` (figure 6.2): at three instants (before the fault, at it, and
-  after its isolation, or spread over the run), the ASV, the other ships, the primary
-  plan and the three contingency plans, each with its tube as circles of radius
-  eps_o delta_k around the planned positions;
+- ``rampc_tubes.png`` (figure 6.2): at three instants (2 s before the fault, at its
+  isolation and 8 s later, or spread over the run), a window around the ASV with the
+  other ships in it, the primary plan and the three contingency plans, each with its
+  tube as circles of radius eps_o delta_k around every other planned position;
 - ``rampc_tube_check.png``: per plan, the one-step tube ratio ||e||_P / delta_1 of
   :func:`seaway.planning.rampc.validation.tube_checks` (above 1 is a violated
   guarantee), the tube sizes delta_N, and the primary plan's parameter box
@@ -37,7 +37,8 @@ PLAN_COLORS = {"primary": "tab:blue", "left": "tab:red", "right": "tab:green",
 
 
 def _instants(result: RunResult) -> list[int]:
-    """Three row indices: before the fault, at it, after isolation (or spread evenly)."""
+    """Three row indices: 2 s before the fault, at its isolation and 8 s later (or spread
+    evenly without a fault)."""
     n = len(result.t)
     rows = [k for k, e in enumerate(result.extras) if "tube_radius" in e]
     if not rows:
@@ -46,8 +47,9 @@ def _instants(result: RunResult) -> list[int]:
         tf = min(f.time_s for f in result.faults)
         k_f = int(np.searchsorted(result.t, tf))
         iso = [k for k in range(k_f, n) if result.isolated_as[k]]
-        k_i = iso[0] if iso else min(n - 1, k_f + int(4.0 / result.config.dt_s))
-        picks = [max(0, k_f - int(4.0 / result.config.dt_s)), k_f, k_i]
+        per_s = 1.0 / result.config.dt_s
+        k_i = iso[0] if iso else min(n - 1, k_f + int(2 * per_s))
+        picks = [max(0, k_f - int(2 * per_s)), k_i, min(n - 1, k_i + int(8 * per_s))]
     else:
         picks = [int(n * q) for q in (0.2, 0.45, 0.7)]
     return [min(rows, key=lambda r: abs(r - k)) for k in picks]
@@ -83,7 +85,17 @@ def plot_tubes(result: RunResult, out: Path) -> Path | None:
             ax.plot(rec[k, 1], rec[k, 0], "s", color="0.3", ms=5)
             ax.annotate(name, (rec[k, 1], rec[k, 0]), fontsize=8)
         ax.plot(result.x[k, 1], result.x[k, 0], "o", color="k", ms=4)
-        ax.set_aspect("equal", adjustable="datalim")
+        # the window: every plan and its tube, plus 2 m (the ships only where they fall in)
+        pts = [np.asarray(e["plan_xy"])] + [np.asarray(v) for v in
+                                             e["contingency_xy"].values()]
+        allp = np.vstack(pts)
+        rmax = float(max(np.max(e["tube_radius"]),
+                         *[np.max(v) for v in e["contingency_tube_radius"].values()]))
+        lo, hi = allp.min(axis=0) - rmax - 2.0, allp.max(axis=0) + rmax + 2.0
+        c, half = 0.5 * (lo + hi), 0.5 * float(np.max(hi - lo))
+        ax.set_xlim(c[1] - half, c[1] + half)
+        ax.set_ylim(c[0] - half, c[0] + half)
+        ax.set_aspect("equal")
         theta = result.theta[k]
         ax.set_title(f"t = {result.t[k]:.2f} s, true \u03b8 = ({theta[0]:.2f}, "
                      f"{theta[1]:.2f}, {theta[2]:.2f})", fontsize=9)

@@ -50,6 +50,11 @@ def test_rampc_scenario_runs_a_few_steps(tmp_path, monkeypatch):
     assert list((tmp_path / "rampc").glob("design-*.json"))        # the design was cached
     assert len(res.t) >= 2 and not res.collisions
     assert set(res.status) == {"ok"}, res.status
+    from seaway.viz.rampc import plot_rampc
+
+    figs = plot_rampc(r.controller, res, tmp_path)        # figure 6.2 and the tube check
+    assert sorted(p.name for p in figs) == ["rampc_tube_check.png", "rampc_tubes.png"]
+    assert all(p.stat().st_size > 10_000 for p in figs)
     # the one-step tube guarantee holds (healthy run: every plan's box contains theta)
     checks = tube_checks(res, r.controller.designs)
     assert set(checks) == set(PLANS)
