@@ -158,7 +158,7 @@ def plot_rampc(controller: Any, result: RunResult, out: Path) -> list[Path]:
     """Both figures for a RAMPC run; [] for any other controller."""
     from seaway.planning.rampc.planner import RAMPCPlanner
 
-    if not isinstance(controller, RAMPCPlanner) or controller._prob is None:
+    if not isinstance(controller, RAMPCPlanner) or not controller.built:
         return []
     paths = [plot_tubes(result, out), plot_tube_check(result, controller.designs, out)]
     return [p for p in paths if p is not None]

@@ -5,7 +5,7 @@ Each step: Algorithm 1 of chapter 3 as in :class:`~seaway.planning.mpcc.MPCCPlan
 of the set-membership diagnoser (``Health.flags`` ``fps_lo_*``/``fps_hi_*``, chapter 5)
 gives theta_bar_t (its centre) and eta_t (its half-widths, per axis), (6.19); without
 such a diagnoser the primary plan assumes the healthy model exactly (eta = 0). Then
-problem (6.7) is solved warm-started from both shifted plans and the shared first force
+problem (6.7) is solved warm-started from the four shifted plans and the shared first force
 f_0 is applied, converted to thrust and angle per azimuth. When the diagnoser isolates a
 fault in thruster i, the primary plan is warm-started from thruster i's contingency plan,
 which was planned for exactly that case. A failed solve applies the shifted
@@ -80,6 +80,11 @@ class RAMPCPlanner(MPCCPlanner):
         self._contingency: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._tubes: dict[str, np.ndarray] = {}
         self._isolated = False
+
+    @property
+    def built(self) -> bool:
+        """Whether the designs and the problem exist (they are built at the first step)."""
+        return self._prob is not None
 
     @property
     def designs(self) -> dict[str, TubeDesign]:

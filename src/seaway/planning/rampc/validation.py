@@ -93,7 +93,7 @@ def summary_entry(controller: object, result: RunResult) -> dict | None:
     """``summary.json``'s "tube_checks" for a RAMPC run (None for other controllers)."""
     from seaway.planning.rampc.planner import RAMPCPlanner
 
-    if not isinstance(controller, RAMPCPlanner) or controller._prob is None:
+    if not isinstance(controller, RAMPCPlanner) or not controller.built:
         return None
     return {plan: c.as_dict() for plan, c in tube_checks(result, controller.designs).items()}
 
