@@ -195,6 +195,10 @@ def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
           + ", ".join(f"{d:g}" for d in sorted({float(r["simulated_s"]) for r in rows
                                                 if r.get("simulated_s") is not None}))
           + ".", "",
+          *(["**Incomplete:** " + ", ".join(f"{k} {v['runs']}" for k, v in stats.items())
+             + f" of {meta['expected']} runs per planner are stored; the comparison is not "
+             "yet on the same runs for all three.", ""]
+            if any(v["runs"] != meta["expected"] for v in stats.values()) else []),
           *lines, "",
           "*tube violations*: steps at which the true next state left a plan's one-step "
           "tube while the true parameters were in that plan's box "
@@ -254,7 +258,8 @@ def main(argv: list[str] | None = None) -> int:
             "machine": f"{platform.machine()} ({platform.processor() or 'cpu'})",
             "python": platform.python_version(), "wall_s": wall, "jobs": args.jobs,
             "per_case": args.per_case, "encounters": encounters,
-            "report_only": args.report_only}
+            "report_only": args.report_only,
+            "expected": len(files)}
     # the shipped scenario, for the figures
     import shutil
 
