@@ -197,7 +197,8 @@ class RAMPCPlannerSpec(_Strict):
     the scenario's disturbance and noise bounds at first use (about a minute) and cached."""
 
     type: Literal["rampc"]
-    backend: Literal["ipopt"] = "ipopt"
+    #: ipopt: the converged reference; rti: SQP real-time iteration on HPIPM's tree QP
+    backend: Literal["ipopt", "rti"] = "ipopt"
     horizon: Annotated[int, Field(ge=2, le=200)] = ProblemSize.horizon
     dk_s: Annotated[float, Field(gt=0, le=2, allow_inf_nan=False)] = ProblemSize.dk_s
     max_ships: Annotated[int, Field(ge=1, le=50)] = ProblemSize.max_ships

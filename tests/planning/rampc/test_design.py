@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from seaway.planning.rampc import design as tube
-from seaway.planning.rampc.forces import force_box
+from seaway.planning.rampc.forces import force_box, thruster_force_bound
 from seaway.planning.rampc.linearization import frame_error, frame_rotation
 from seaway.planning.rampc.lmis import contraction_factors
 
@@ -68,6 +68,7 @@ def test_tube_bounds_sampled_perturbed_trajectories(design, model, em):
     rng = np.random.default_rng(2)
     th_bar, eta = np.full(3, 0.9), 0.1
     Af, bf = force_box(model.params)
+    t_bar = thruster_force_bound(model.params)
     N = 40
     for _ in range(12):
         x_bar = np.array([0.0, 0.0, rng.uniform(-np.pi, np.pi), 0.8, 0.0, 0.0])
@@ -85,7 +86,7 @@ def test_tube_bounds_sampled_perturbed_trajectories(design, model, em):
             f = f_bar + design.K @ e
             d = rng.uniform(-1, 1, 6) * np.array(design.settings.disturbance)
             x = np.asarray(plant.step(x, f, theta)).ravel() + d
-            w = design.mixed_uncertainty(np.full(3, eta), f_bar)
+            w = design.mixed_uncertainty(np.full(3, eta), f_bar, t_bar)
             delta = design.rho * delta + float(w)
             x_bar = np.asarray(em.step(x_bar, f_bar, th_bar)).ravel()
             # the hull is directionally unstable: the nominal inputs hold its heading

@@ -9,6 +9,7 @@ from seaway.planning.rampc import design as tube
 from seaway.planning.rampc.forces import FORCE_THRUSTER
 from seaway.planning.rampc.linearization import error_model
 from seaway.planning.rampc.problem import CONTINGENCY, PLANS, RAMPCProblem, fault_box
+from seaway.planning.rampc.rti import RAMPCRTIBackend
 
 N = 4
 
@@ -36,7 +37,7 @@ def solved(model, quiet_designs):
                        "delta": np.full(N + 1, d.n_bar), "w": np.full(N, d.d_bar)}
     backend = IpoptBackend(prob, max_wall_time_s=60.0, max_iter=500)
     res = backend.solve(p, lbw, ubw, WarmStart(prob.pack(guess)))
-    return prob, res, theta_bar, eta, L, lv
+    return prob, res, theta_bar, eta, L, lv, (p, lbw, ubw, prob.pack(guess))
 
 
 def _frame_G(em, x, f, theta, psi_next):
@@ -51,8 +52,40 @@ def _boxes(theta_bar, eta):
             **{plan: fault_box(i) for i, plan in enumerate(CONTINGENCY)}}
 
 
+@pytest.fixture(scope="module")
+def solved_rti(solved):
+    """The same instance with the real-time backend, cold (iterated to convergence)."""
+    prob, _, *_, (p, lbw, ubw, w0) = solved
+    backend = RAMPCRTIBackend(prob)
+    return backend, backend.solve(p, lbw, ubw, WarmStart(w0))
+
+
 def test_plans_satisfy_the_tube_conditions(solved, model, quiet_designs):
-    prob, res, theta_bar, eta, L, lv = solved
+    prob, res, theta_bar, eta, L, lv, _ = solved
+    _check_conditions(prob, res, model, quiet_designs, theta_bar, eta, lv)
+
+
+def test_rti_plans_satisfy_the_tube_conditions(solved, solved_rti, model, quiet_designs):
+    prob, _, theta_bar, eta, L, lv, _ = solved
+    _check_conditions(prob, solved_rti[1], model, quiet_designs, theta_bar, eta, lv)
+
+
+def test_rti_converges_to_the_reference(solved, solved_rti):
+    """Cold, the SQP iterations reach IPOPT's optimum of (6.7): same cost, same plans."""
+    prob, ref, *_ = solved
+    res = solved_rti[1]
+    assert res.cost == pytest.approx(ref.cost, rel=1e-3, abs=1e-3)
+    for plan in PLANS:
+        # the contingency plans cost 1 % of the primary's: flatter, less sharply located
+        tol = 2e-3 if plan == "primary" else 1e-2
+        a, b = prob.unpack(res.w, plan), prob.unpack(ref.w, plan)
+        np.testing.assert_allclose(a["z"], b["z"], atol=tol, err_msg=plan)
+        fa, fb = (a["f"], b["f"]) if plan == "primary" else (a["f"][:1], b["f"][:1])
+        np.testing.assert_allclose(fa, fb, atol=2e-2, err_msg=plan)
+    assert res.max_violation < 1e-6
+
+
+def _check_conditions(prob, res, model, quiet_designs, theta_bar, eta, lv):
     assert res.status is SolveStatus.OK, res.status
     em = error_model(model, prob.size.dk_s, quiet_designs["primary"].settings.substeps)
     f0 = prob.unpack(res.w, "primary")["f"][0]
@@ -68,7 +101,7 @@ def test_plans_satisfy_the_tube_conditions(solved, model, quiet_designs):
             xn = np.asarray(em.step(Z[k, :6], F[k], th)).ravel()
             np.testing.assert_allclose(Z[k + 1, :6], xn, atol=1e-6)        # (6.7c)
             assert D[k + 1] == pytest.approx(d.rho * D[k] + W[k], abs=1e-6)  # (6.7d)
-            assert W[k] >= d.mixed_uncertainty(box, F[k]) - 1e-6           # (6.7e)
+            assert W[k] >= d.mixed_uncertainty(box, F[k], prob.t_bar) - 1e-6  # (6.7e)
             for j in force_rows:                                           # (6.7f)
                 assert d.L_s[j, 6:] @ F[k] + d.eps_s[j] * D[k] <= d.l_s[j] + 1e-6
         for k in range(1, N + 1):
@@ -102,10 +135,11 @@ def test_input_gains_bound_the_parametric_term(model, quiet_design):
 
 
 def test_contingency_plans_keep_their_thruster_idle(solved, quiet_design):
-    """A contingency plan pays c_i ||f_(i)|| / 2 of tube growth per step for using its
-    thruster; after the shared first input it leaves it (nearly) idle."""
+    """A contingency plan leaves its thruster idle after the shared first input, so from
+    k = 1 on its tube grows by d_bar alone."""
     prob, res, *_ = solved
     idx = np.asarray(FORCE_THRUSTER)
     for i, plan in enumerate(CONTINGENCY):
-        F = prob.unpack(res.w, plan)["f"]
-        assert np.linalg.norm(F[1:, idx == i], axis=1).max() < 0.5, (plan, F[1:, idx == i])
+        v = prob.unpack(res.w, plan)
+        assert np.abs(v["f"][1:, idx == i]).max() <= 1e-9, (plan, v["f"][1:, idx == i])
+        np.testing.assert_allclose(v["w"][1:], prob.designs[plan].d_bar, atol=2e-3)

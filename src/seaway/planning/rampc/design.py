@@ -153,15 +153,31 @@ class TubeDesign:
     merit: float                  # worst input-row tightening after N steps (fraction)
     info: dict = field(default_factory=dict)
 
-    def mixed_uncertainty(self, eta: np.ndarray, f: np.ndarray,
+    def w_coefficients(self, eta, t_bar) -> list:
+        """The coefficients a_i of the linear bound (6.7e) of the mixed uncertainty,
+
+            w = d_bar + sum_i a_i t_i,   a_i = eta_i c_G,i + curv_bar eta_i^2 t_bar_i,
+
+        with t_i >= ||f_(i)|| (the force norm of thruster i, at most t_bar_i). It bounds
+        d_bar + sum_i (eta_i c_G,i ||f_(i)|| + curv_bar eta_i^2 ||f_(i)||^2) (below) from
+        above, as ||f_(i)||^2 <= t_bar_i ||f_(i)||: the curvature term is about 3 % of the
+        gain term at typical forces, and the bound is linear, so the whole tube recursion
+        is linear in (delta, t). Works on numbers and on CasADi symbols alike; the problem
+        (6.7) and :meth:`mixed_uncertainty` both take it from here."""
+        return [eta[i] * float(self.c_G[i]) + self.curv_bar * eta[i] ** 2 * float(t_bar[i])
+                for i in range(NTHETA)]
+
+    def mixed_uncertainty(self, eta: np.ndarray, f: np.ndarray, t_bar: np.ndarray,
                           delta: float | np.ndarray = 0.0, lipschitz: bool = False
                           ) -> float:
-        """The mixed-uncertainty bound w of (6.22)-(6.25), for theta in theta_bar +- eta
-        (per axis) and the nominal force f (5,):
+        """The mixed-uncertainty bound w of (6.22)-(6.25) for theta in theta_bar +- eta
+        (per axis) and the nominal force f (5,), in the linear form of
+        :meth:`w_coefficients` at t_i = ||f_(i)|| (t_bar (3,): the largest force norm per
+        thruster, forces.thruster_force_bound). It comes from
 
-            w = d_bar + sum_i eta_i c_G,i ||f_(i)|| + curv_bar sum_i eta_i^2 ||f_(i)||^2,
+            w >= d_bar + sum_i eta_i c_G,i ||f_(i)|| + curv_bar sum_i eta_i^2 ||f_(i)||^2,
 
-        from the split x+ - x_bar+ = [F(x, kappa, theta) - F(x_bar, f, theta)]
+        the split x+ - x_bar+ = [F(x, kappa, theta) - F(x_bar, f, theta)]
         + [F(x_bar, f, theta) - F(x_bar, f, theta_bar)] + d: the first bracket contracts by
         rho because the LMI holds at the *true* theta (every vertex of the fault set,
         hence its hull), the second is G(x_bar, f)(theta - theta_bar), bounded through the
@@ -173,8 +189,7 @@ class TubeDesign:
         eta, f = np.asarray(eta, float), np.asarray(f, float)
         idx = np.asarray(FORCE_THRUSTER)
         fi = np.array([np.linalg.norm(f[idx == i]) for i in range(NTHETA)])
-        w = self.d_bar + float(eta @ (self.c_G * fi)) + self.curv_bar * float(
-            (eta ** 2) @ (fi ** 2))
+        w = self.d_bar + float(np.dot(self.w_coefficients(eta, t_bar), fi))
         if lipschitz:
             w = w + float(np.max(eta)) * self.L_B * float(delta)
         return w
@@ -304,7 +319,7 @@ def model_mismatch(model: VesselModel, em: ErrorModel, s: DesignSettings,
       - G(x, f, theta_bar) (theta - theta_bar), with theta a single fault (6.4) and
       theta_bar anywhere in [0, 1]^3. theta acts only through the effective forces
       theta_i f_(i), so this is second order in their change; it enters w as
-      curv_bar sum_i eta_i^2 ||f_(i)||^2 (TubeDesign.mixed_uncertainty), not as a
+      curv_bar sum_i eta_i^2 ||f_(i)||^2 (TubeDesign.w_coefficients), not as a
       constant in D."""
     rng = np.random.default_rng(s.seed + 7)
     x = np.column_stack([np.zeros(n), np.zeros(n), rng.uniform(-np.pi, np.pi, n),

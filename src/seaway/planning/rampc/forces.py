@@ -21,6 +21,7 @@ so that the input constraints are the polytope (6.5) the chapter assumes.
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
@@ -33,7 +34,8 @@ from seaway.vessel.model import NTAU, NTHETA, NX, VesselModel
 from seaway.vessel.params import VesselParams
 
 __all__ = ["inputs_of_forces", "forces_of_inputs", "azimuth_polygon", "force_box",
-           "cartesian_dynamics", "reachable", "theta_scaling"]
+           "cartesian_dynamics", "reachable", "theta_scaling", "norm_rows", "norm_epigraph",
+           "thruster_force_bound"]
 
 FORCE_NAMES = ("fx_l", "fy_l", "fx_r", "fy_r", "f_b")
 NF = len(FORCE_NAMES)
@@ -120,3 +122,64 @@ def cartesian_dynamics(model: VesselModel) -> ca.Function:
     xdot = model.drift(x) + ca.vertcat(ca.DM.zeros(3, 1), acc)
     return ca.Function("f_cont_forces", [x, f, th, td], [xdot],
                        ["x", "f", "theta", "tau_d"], ["xdot"])
+
+
+#: directions of the polyhedral bound on an azimuth's force norm (norm_rows)
+NORM_DIRECTIONS = 16
+
+
+def norm_rows(directions: int = NORM_DIRECTIONS) -> tuple[np.ndarray, np.ndarray]:
+    """Linear rows ``A_f f + A_t t <= 0`` that imply t_i >= ||f_(i)|| for each thruster i.
+
+    For an azimuth, d_m . f_(i) <= cos(pi / M) t_i along M directions d_m evenly spaced:
+    every vector is within pi / M of one of them, so max_m d_m . v >= cos(pi / M) ||v||,
+    and the rows force t_i >= ||f_(i)|| (at most 1 / cos(pi / M) - 1 above it: 1.9 % at
+    M = 16). For the bow thruster, +-F_b <= t_b. Returns (A_f (n, 5), A_t (n, 3))."""
+    Af, At = [], []
+    c = math.cos(math.pi / directions)
+    for i in range(NTHETA):
+        cols = [j for j in range(NF) if FORCE_THRUSTER[j] == i]
+        dirs = ([(math.cos(a), math.sin(a)) for a in
+                 2 * math.pi * np.arange(directions) / directions] if len(cols) == 2
+                else [(1.0,), (-1.0,)])
+        for d in dirs:
+            rf, rt = np.zeros(NF), np.zeros(NTHETA)
+            rf[cols] = d
+            rt[i] = -(c if len(cols) == 2 else 1.0)
+            Af.append(rf)
+            At.append(rt)
+    return np.array(Af), np.array(At)
+
+
+def norm_epigraph(f: np.ndarray, directions: int = NORM_DIRECTIONS) -> np.ndarray:
+    """The smallest t (..., 3) the rows of :func:`norm_rows` allow for the forces (..., 5)."""
+    Af, At = _norm_rows_cached(directions)
+    owner = np.argmin(At, axis=1)
+    vals = (np.asarray(f, dtype=float) @ Af.T) / -At[np.arange(len(At)), owner]
+    t = np.zeros(vals.shape[:-1] + (NTHETA,))
+    for i in range(NTHETA):
+        t[..., i] = np.maximum(vals[..., owner == i].max(axis=-1), 0.0)
+    return t
+
+
+@functools.lru_cache(maxsize=4)
+def _norm_rows_cached(directions: int) -> tuple[np.ndarray, np.ndarray]:
+    return norm_rows(directions)
+
+
+def thruster_force_bound(params: VesselParams, **polygon) -> np.ndarray:
+    """The largest ||f_(i)|| per thruster (3,) over the input polytope (force_box)."""
+    A, b = force_box(params, **polygon)
+    Ap, bp = A[:len(A) // 2 - 1, 0:2], b[:len(b) // 2 - 1]
+    # vertices of the azimuth polygon: intersections of pairs of its edges that satisfy all
+    best = 0.0
+    for i in range(len(bp)):
+        for j in range(i + 1, len(bp)):
+            M = Ap[[i, j]]
+            if abs(np.linalg.det(M)) < 1e-12:
+                continue
+            v = np.linalg.solve(M, bp[[i, j]])
+            if np.all(Ap @ v <= bp + 1e-9):
+                best = max(best, float(np.linalg.norm(v)))
+    bow = max(abs(params.tau_b_max_N), abs(params.tau_b_min_N))
+    return np.array([best, best, bow])

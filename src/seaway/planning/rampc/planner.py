@@ -6,7 +6,9 @@ of the set-membership diagnoser (``Health.flags`` ``fps_lo_*``/``fps_hi_*``, cha
 gives theta_bar_t (its centre) and eta_t (its half-widths, per axis), (6.19); without
 such a diagnoser the primary plan assumes the healthy model exactly (eta = 0). Then
 problem (6.7) is solved warm-started from the four shifted plans and the shared first force
-f_0 is applied, converted to thrust and angle per azimuth. When the diagnoser isolates a
+f_0 is applied, converted to thrust and angle per azimuth. Backends (``mpcc.backend``):
+``ipopt``, the converged reference, and ``rti``, SQP real-time iteration on HPIPM's tree
+QP (:mod:`seaway.planning.rampc.rti`). When the diagnoser isolates a
 fault in thruster i, the primary plan is warm-started from thruster i's contingency plan,
 which was planned for exactly that case. A failed solve applies the shifted
 previous primary plan, as the chapter-3 planner does.
@@ -26,7 +28,7 @@ from seaway.planning.backends import IpoptBackend, PlanResult, SolveStatus, Warm
 from seaway.planning.mpcc import MPCCPlanner, MPCCSettings, _shift
 from seaway.planning.problem import NZ
 from seaway.planning.rampc.design import TubeDesign
-from seaway.planning.rampc.forces import NF
+from seaway.planning.rampc.forces import NF, norm_epigraph
 from seaway.planning.rampc.problem import (
     CONTINGENCY,
     PLAN_TAGS,
@@ -104,8 +106,15 @@ class RAMPCPlanner(MPCCPlanner):
             cfg = self.rcfg.mpcc
             self._prob = RAMPCProblem(self.model, cfg.size, cfg.weights, self._designs,
                                       self.rcfg.weights)
-            self.backend = IpoptBackend(self._prob, max_iter=self.rcfg.max_iter,
-                                        max_wall_time_s=self.rcfg.max_wall_time_s)
+            if cfg.backend == "rti":
+                from seaway.planning.rampc.rti import RAMPCRTIBackend
+
+                self.backend = RAMPCRTIBackend(self._prob)
+            elif cfg.backend == "ipopt":
+                self.backend = IpoptBackend(self._prob, max_iter=self.rcfg.max_iter,
+                                            max_wall_time_s=self.rcfg.max_wall_time_s)
+            else:
+                raise ValueError(f"unknown RAMPC backend '{cfg.backend}' (ipopt, rti)")
         return self._prob
 
     def _initial_guess(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -119,7 +128,8 @@ class RAMPCPlanner(MPCCPlanner):
         delta = d.n_bar * d.rho ** np.arange(N + 1) + d.d_bar * (
             1 - d.rho ** np.arange(N + 1)) / (1 - d.rho)
         delta = np.minimum(delta, d.delta_bar)
-        return {"z": Z, "f": F, "delta": delta, "w": np.full(N, d.d_bar)}
+        return {"z": Z, "f": F, "t": norm_epigraph(F), "delta": delta,
+                "w": np.full(N, d.d_bar)}
 
     def step(self, obs: Observation) -> ControlOutput:
         self.prob                                  # noqa: B018 (builds it at the first step)

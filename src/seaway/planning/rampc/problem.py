@@ -8,9 +8,10 @@ boxes, so the three plans together cover it (the chapter's (6.4) is their convex
 which adds simultaneous partial faults of two thrusters); one plan on all of (6.4) with a
 scalar tube is infeasible at any useful horizon (docs/rampc.md says why). Each plan has
 states z_k = (x_k, s_k) for k = 0..N (s the path parameter of chapter 3, (3.8)), force
-inputs f_k (forces.py) for k = 0..N-1, the scalar tube delta_k (k = 0..N) and the mixed
-uncertainty w_k (k = 0..N-1). Decision vector: the plans' blocks [Z, F, delta, w] in
-the order of PLANS.
+inputs f_k (forces.py) and the force-norm epigraph t_k (3 per stage: t_i >= ||f_(i)||)
+for k = 0..N-1, the scalar tube delta_k (k = 0..N) and the mixed uncertainty w_k
+(k = 0..N-1). Decision vector: the plans' blocks [Z, F, T, delta, w] in the order of
+PLANS.
 
 Constraints, for each plan with its box (theta_bar, eta):
 
@@ -19,11 +20,13 @@ Constraints, for each plan with its box (theta_bar, eta):
 - (6.7c) x_{k+1} = F(x_k, f_k, theta_bar) (RK4 of the force-input dynamics),
   s_{k+1} = s_k + u_k dk;
 - (6.7d) delta_{k+1} = rho delta_k + w_k;
-- (6.7e) w_k >= d_bar + sum_i (eta_i c_i ||f_k,(i)|| + curv_bar eta_i^2 ||f_k,(i)||^2): the
-  parametric part ||G(x, f) (theta - theta_bar)||_P over the box, bounded through the
-  input gains c_i of the design (column i of dF/dtheta is linear in thruster i's own
-  forces f_(i), TubeDesign.c_G), plus the step's curvature in theta. The bound is convex
-  in the forces and independent of the state. A contingency plan that leaves its
+- (6.7e) w_k = d_bar + sum_i a_i t_k,i with a_i = eta_i c_i + curv_bar eta_i^2 t_bar_i
+  (TubeDesign.w_coefficients) and t_k,i >= ||f_k,(i)|| through the polyhedral rows of
+  forces.norm_rows: the parametric part ||G(x, f) (theta - theta_bar)||_P over the box,
+  bounded through the input gains c_i of the design (column i of dF/dtheta is linear in
+  thruster i's own forces f_(i), TubeDesign.c_G), plus the step's curvature in theta.
+  The bound is linear in (t, delta) and independent of the state, so the only
+  nonlinearity of (6.7) is the dynamics (6.7c). A contingency plan that leaves its
   thruster idle has no parametric uncertainty at all. No L_B delta term:
   TubeDesign.mixed_uncertainty explains why;
 - (6.7f) the rows of Z (velocities at k = 1..N, forces at k = 0..N-1):
@@ -33,6 +36,9 @@ Constraints, for each plan with its box (theta_bar, eta):
   the heading floors (a_xy = 0) bind the contingency plans only with
   ``RAMPCWeights.contingency_floors``;
 - (6.7h) 0 <= delta_k <= delta_bar, 0 <= w_k <= w_bar (bounds);
+- the contingency plan of thruster i leaves it idle after the shared first input
+  (f_k,(i) = 0 for k >= 1): planned for theta_i anywhere in [0, 1], it has no use for it,
+  and so no parametric uncertainty from k = 1 on;
 - (6.7j) the first input f_0 is the same in every plan.
 
 Cost (6.7a): the chapter-3 path-following cost (3.3) on the primary plan, with the input
@@ -53,14 +59,21 @@ import numpy as np
 
 from seaway.planning.problem import HS, NA, NZ, MPCCWeights, ProblemSize
 from seaway.planning.rampc.design import TubeDesign
-from seaway.planning.rampc.forces import FORCE_THRUSTER, NF, force_box
+from seaway.planning.rampc.forces import (
+    FORCE_THRUSTER,
+    NF,
+    force_box,
+    norm_epigraph,
+    norm_rows,
+    thruster_force_bound,
+)
 from seaway.planning.rampc.linearization import error_model
 from seaway.vessel.model import NTHETA, NX, THRUSTER_NAMES, VesselModel
 
 PLANS = ("primary", *THRUSTER_NAMES)
 CONTINGENCY = PLANS[1:]         # plan of thruster i's fault: PLANS[1 + i]
 PLAN_TAGS = {"primary": "a", "left": "l", "right": "r", "bow": "b"}   # log-key tags
-SMOOTH = 1e-2      # N: smoothing of the force norms in (6.7e)
+T_WEIGHT = 1e-3    # cost per N of the force-norm epigraph t (keeps it at ||f||)
 
 
 @dataclass(frozen=True)
@@ -99,6 +112,7 @@ class RAMPCProblem:
             raise ValueError(f"the tube design is for dt = {design.settings.dt_s} s, the "
                              f"planner's step is {dk} s")
         em = error_model(model, dk, design.settings.substeps)
+        self.em = em
 
         # parameters: theta_bar (3), eta (3), u_ref, q_u, path reference, half-spaces
         self.n_p = 2 * NTHETA + 2 + 4 * (N + 1) + HS * m * N
@@ -112,27 +126,21 @@ class RAMPCProblem:
                          "ref": slice(r0, off), "hs": slice(off, off + HS * m * N)}
 
         # one plan's block of the decision vector
-        self.block = (N + 1) * NZ + N * NF + (N + 1) + N
+        self.block = (N + 1) * NZ + N * NF + N * NTHETA + (N + 1) + N
         self.n_w = len(PLANS) * self.block
         wv = ca.SX.sym("w", self.n_w)
-        Af, bf = force_box(model.params, forward_deg=design.settings.forward_deg,
-                           reverse=design.settings.reverse)
+        polygon = {"forward_deg": design.settings.forward_deg,
+                   "reverse": design.settings.reverse}
+        Af, bf = force_box(model.params, **polygon)
+        #: the largest force norm per thruster, the upper bound of t
+        self.t_bar = thruster_force_bound(model.params, **polygon)
+        self.norm_f, self.norm_t = norm_rows()
         Ls, ls = design.L_s, design.l_s
         state_rows = [j for j in range(len(ls)) if not np.any(Ls[j, NX:])]
         force_rows = [j for j in range(len(ls)) if not np.any(Ls[j, :NX])]
-        w_ = weights
+        self.state_rows, self.force_rows = state_rows, force_rows
         rw = self.rweights
-
-        def stage_cost(z, f, r, scale):
-            dx = z[0] - (r[0] + ca.cos(r[2]) * (z[NX] - r[3]))
-            dy = z[1] - (r[1] + ca.sin(r[2]) * (z[NX] - r[3]))
-            e_l = -(ca.cos(r[2]) * dx + ca.sin(r[2]) * dy)           # (3.10)
-            e_c = ca.sin(r[2]) * dx - ca.cos(r[2]) * dy              # (3.11)
-            c = (w_.q_el * e_l ** 2 + w_.q_ec * e_c ** 2 + q_u * (z[3] - u_ref) ** 2
-                 + w_.q_v * z[4] ** 2)
-            if f is not None:
-                c += w_.q_thrust * ca.sumsqr(f) + rw.q_lateral * (f[1] ** 2 + f[3] ** 2)
-            return scale * c
+        stage_cost = self.stage_cost
 
         cost = 0
         g, lbg, ubg = [], [], []
@@ -146,11 +154,13 @@ class RAMPCProblem:
             base = b * self.block
             iz = base + np.arange((N + 1) * NZ).reshape(N + 1, NZ)
             i_f = base + (N + 1) * NZ + np.arange(N * NF).reshape(N, NF)
-            i_d = base + (N + 1) * NZ + N * NF + np.arange(N + 1)
+            i_t = base + (N + 1) * NZ + N * NF + np.arange(N * NTHETA).reshape(N, NTHETA)
+            i_d = base + (N + 1) * NZ + N * NF + N * NTHETA + np.arange(N + 1)
             i_w = i_d[-1] + 1 + np.arange(N)
-            self.index[plan] = {"z": iz, "f": i_f, "delta": i_d, "w": i_w}
+            self.index[plan] = {"z": iz, "f": i_f, "t": i_t, "delta": i_d, "w": i_w}
             Z = [wv[iz[k]] for k in range(N + 1)]
             Fk = [wv[i_f[k]] for k in range(N)]
+            Tk = [wv[i_t[k]] for k in range(N)]
             D = [wv[i_d[k]] for k in range(N + 1)]
             W = [wv[i_w[k]] for k in range(N)]
             F0.append(Fk[0])
@@ -163,9 +173,11 @@ class RAMPCProblem:
                 theta = ca.DM(fault_box(i_fault)[0])
                 box = ca.DM(fault_box(i_fault)[1])
             scale = 1.0 if plan == "primary" else rw.contingency_weight
+            a_w = design.w_coefficients(box, self.t_bar)
             for k in range(N):
                 x, f = Z[k][:NX], Fk[k]
-                cost += stage_cost(Z[k], f, ref[:, k], scale)
+                cost += stage_cost(Z[k], f, ref[:, k], u_ref, q_u, scale)
+                cost += T_WEIGHT * ca.sum1(Tk[k])        # t at its bound: the tightest tube
                 xn = em.step(x, f, theta)
                 g += [ca.vertcat(xn, Z[k][NX] + Z[k][3] * dk) - Z[k + 1]]
                 lbg += [0.0] * NZ
@@ -175,25 +187,23 @@ class RAMPCProblem:
                 lbg += [0.0]
                 ubg += [0.0]
                 tag(f"{plan} tube {k}")
-                # (6.7e), smoothed at zero force: sqrt(q + s^2) <= ||.|| + s, so the bound
-                # only gets more conservative, by SMOOTH per term
-                fi = [ca.sqrt(sum(f[j] ** 2 for j in range(NF) if FORCE_THRUSTER[j] == i)
-                              + SMOOTH ** 2) for i in range(NTHETA)]
-                g += [W[k] - design.d_bar
-                      - sum(box[i] * float(design.c_G[i]) * fi[i]
-                            + design.curv_bar * box[i] ** 2 * fi[i] ** 2 for i in range(NTHETA))]
-                # with equality: every constraint is monotone in delta, so w at its bound
-                # loses no solution and leaves the tube no slack to wander in
+                # (6.7e), with equality: every constraint is monotone in delta, so w at
+                # its bound loses no solution and leaves the tube no slack to wander in
+                g += [W[k] - design.d_bar - sum(a_w[i] * Tk[k][i] for i in range(NTHETA))]
                 lbg += [0.0]
                 ubg += [0.0]
                 tag(f"{plan} w bound {k}")
+                g += [ca.mtimes(ca.DM(self.norm_f), f) + ca.mtimes(ca.DM(self.norm_t), Tk[k])]
+                lbg += [-np.inf] * len(self.norm_f)
+                ubg += [0.0] * len(self.norm_f)
+                tag(f"{plan} force norm {k}")
                 # (6.7f): force rows with delta_k
                 for j in force_rows:
                     g += [ca.dot(ca.DM(Ls[j, NX:]), f) + eps[j] * D[k] - ls[j]]
                     lbg += [-np.inf]
                     ubg += [0.0]
                     tag(f"{plan} force row {j} {k}")
-            cost += stage_cost(Z[N], None, ref[:, N], scale)
+            cost += stage_cost(Z[N], None, ref[:, N], u_ref, q_u, scale)
             for k in range(1, N + 1):
                 for j in state_rows:                                  # (6.7f): velocities
                     g += [ca.dot(ca.DM(Ls[j, :NX]), Z[k][:NX]) + eps[j] * D[k] - ls[j]]
@@ -225,15 +235,36 @@ class RAMPCProblem:
         self.lbg, self.ubg = np.array(lbg, float), np.array(ubg, float)
         self._lbw = np.full(self.n_w, -np.inf)
         self._ubw = np.full(self.n_w, np.inf)
-        pm = model.params
-        f_max = float(np.sqrt(2 * pm.tau_lr_max_N ** 2 + pm.tau_b_max_N ** 2)) + SMOOTH
         for plan in PLANS:
             ix, design = self.index[plan], self.designs[plan]
             self._lbw[ix["delta"]], self._ubw[ix["delta"]] = 0.0, design.delta_bar
+            self._lbw[ix["t"]] = 0.0
+            self._ubw[ix["t"]] = np.tile(self.t_bar, (N, 1))
+            if plan != "primary":
+                # the plan for the loss of thruster i does not use it after the shared
+                # first input: no parametric uncertainty from k = 1 on
+                i_fault = PLANS.index(plan) - 1
+                cols = [j for j in range(NF) if FORCE_THRUSTER[j] == i_fault]
+                self._lbw[ix["f"][1:, cols]] = self._ubw[ix["f"][1:, cols]] = 0.0
             # (6.7h): w_bar large enough for every plan (eta <= 1 per axis)
-            self._lbw[ix["w"]], self._ubw[ix["w"]] = 0.0, (
-                design.d_bar + f_max * float(np.sum(design.c_G)) + f_max ** 2 * design.curv_bar)
+            self._lbw[ix["w"]], self._ubw[ix["w"]] = 0.0, design.mixed_uncertainty(
+                np.ones(NTHETA), np.array([self.t_bar[0], 0, self.t_bar[1], 0, self.t_bar[2]]),
+                self.t_bar)
         self.force_polytope = (Af, bf)
+
+    def stage_cost(self, z, f, r, u_ref, q_u, scale: float = 1.0):
+        """(3.3) for one stage of a plan, in the force inputs (None: the terminal stage):
+        quadratic in (z, f) for a fixed reference r = (x, y, chi, s) of the path."""
+        w_, rw = self.weights, self.rweights
+        dx = z[0] - (r[0] + ca.cos(r[2]) * (z[NX] - r[3]))
+        dy = z[1] - (r[1] + ca.sin(r[2]) * (z[NX] - r[3]))
+        e_l = -(ca.cos(r[2]) * dx + ca.sin(r[2]) * dy)           # (3.10)
+        e_c = ca.sin(r[2]) * dx - ca.cos(r[2]) * dy              # (3.11)
+        c = (w_.q_el * e_l ** 2 + w_.q_ec * e_c ** 2 + q_u * (z[3] - u_ref) ** 2
+             + w_.q_v * z[4] ** 2)
+        if f is not None:
+            c += w_.q_thrust * ca.sumsqr(f) + rw.q_lateral * (f[1] ** 2 + f[3] ** 2)
+        return scale * c
 
     # -- numeric helpers -----------------------------------------------------------------
     def bounds(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -271,8 +302,12 @@ class RAMPCProblem:
         return {k: w[v] for k, v in ix.items()}
 
     def pack(self, plans: dict[str, dict[str, np.ndarray]]) -> np.ndarray:
+        """The decision vector of the plans' blocks; a block without "t" gets the
+        smallest epigraph of its forces (forces.norm_epigraph)."""
         w = np.zeros(self.n_w)
         for plan, vals in plans.items():
+            if "t" not in vals and "f" in vals:
+                vals = {**vals, "t": norm_epigraph(vals["f"])}
             for k, v in vals.items():
                 w[self.index[plan][k]] = v
         return w

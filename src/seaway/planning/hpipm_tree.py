@@ -1,0 +1,125 @@
+"""Direct binding to HPIPM's tree OCP-QP solver (bundled in the CasADi wheel).
+
+The contingency problem (6.7) is a tree: one root (the measured state and the shared
+first input, (6.7j)) and one branch per plan. ``csrc/tree_qp.c`` keeps one HPIPM
+workspace for that structure and copies numbers on each solve; it is compiled at first
+use (see :mod:`seaway.codegen`). CasADi's ``conic`` interface to HPIPM takes chains
+only, and stacking the four plans into one chain would make every stage 4x wider
+(the Riccati recursion costs the cube of the width).
+"""
+
+from __future__ import annotations
+
+import ctypes
+from collections.abc import Sequence
+from importlib import resources
+
+import numpy as np
+
+from seaway.codegen import casadi_solver_flags, compile_c
+from seaway.planning.hpipm_ocp import MODES
+
+_DP = ctypes.POINTER(ctypes.c_double)
+_IP = ctypes.POINTER(ctypes.c_int)
+
+
+def _library() -> ctypes.CDLL | None:
+    src = resources.files("seaway.planning").joinpath("csrc").joinpath("tree_qp.c").read_text()
+    lib = compile_c(src, "seaway_tree_qp", casadi_solver_flags("hpipm", "blasfeo"))
+    if lib is None:
+        return None
+    lib.seaway_tree_create.restype = ctypes.c_void_p
+    lib.seaway_tree_create.argtypes = ([ctypes.c_int] * 6 + [_IP] + [ctypes.c_int] * 2
+                                       + [_IP, ctypes.c_int, ctypes.c_int]
+                                       + [ctypes.c_double] * 2)
+    lib.seaway_tree_free.argtypes = [ctypes.c_void_p]
+    lib.seaway_tree_node.restype = ctypes.c_int
+    lib.seaway_tree_node.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int]
+    lib.seaway_tree_solve.restype = ctypes.c_int
+    lib.seaway_tree_solve.argtypes = [ctypes.c_void_p] + [_DP] * 33 + [_IP]
+    return lib
+
+
+_LIB: ctypes.CDLL | None | bool = False
+
+
+def library() -> ctypes.CDLL | None:
+    global _LIB
+    if _LIB is False:
+        _LIB = _library()
+    return _LIB
+
+
+#: the solve arguments in order, with their shapes (see :meth:`TreeQP.solve`)
+ROOT_FIELDS = ("Q0", "S0", "R0", "q0", "r0", "x0", "lbu0", "ubu0", "D0", "lg0", "ug0",
+               "A0", "B0", "b0")
+BRANCH_FIELDS = ("Q", "S", "R", "q", "r", "lbx", "ubx", "lbu", "ubu", "C", "D", "lg", "ug",
+                 "A", "B", "b")
+
+
+class TreeQP:
+    """A QP on a tree with ``md`` branches of ``N`` nodes below one root.
+
+    Root: ``nx0`` states fixed to ``x0``, ``nu0`` boxed inputs, ``ng0`` general constraints
+    ``lg0 <= D0 u0 <= ug0``. Branch nodes (stages 1..N): ``nx`` states, of which those in
+    ``idxbx`` are boxed, ``nu`` boxed inputs (one number, or one per branch; none at
+    stage N), ``ng`` general constraints ``lg <= C x + D u <= ug``; edges
+    x_child = A x + B u + b. Every matrix is given as a dense array of its natural shape
+    (rows, cols), the input dimensions padded to max(nu) (the leading entries count);
+    the wrapper passes it column-major."""
+
+    def __init__(self, md: int, N: int, nx0: int, nu0: int, ng0: int, nx: int,
+                 nu: int | Sequence[int], ng: int, idxbx: Sequence[int], mode: str = "speed",
+                 iter_max: int = 50, tol: float = 1e-6, reg: float = 0.0) -> None:
+        lib = library()
+        if lib is None:
+            raise RuntimeError("the HPIPM tree binding could not be compiled")
+        self.lib = lib
+        self.md, self.N, self.nx0, self.nu0, self.ng0 = md, N, nx0, nu0, ng0
+        nub = [int(nu)] * md if np.isscalar(nu) else [int(v) for v in nu]
+        nu = max(nub)
+        self.nx, self.nu, self.nub, self.ng = nx, nu, nub, ng
+        idx = (ctypes.c_int * max(len(idxbx), 1))(*idxbx)
+        self.nbx = len(idxbx)
+        self._h = lib.seaway_tree_create(md, N, nx0, nu0, ng0, nx, (ctypes.c_int * md)(*nub),
+                                         ng, self.nbx, idx, MODES[mode], iter_max, tol, reg)
+        self.u0 = np.zeros(nu0)
+        self.x = np.zeros((md, N, nx))
+        self.u = np.zeros((md, N, nu))
+        self.iterations = 0
+        self._iter = ctypes.c_int(0)
+
+    def __del__(self) -> None:
+        h = getattr(self, "_h", None)
+        if h:
+            self.lib.seaway_tree_free(h)
+            self._h = None
+
+    def node(self, branch: int, stage: int) -> int:
+        """HPIPM's index of the node of ``branch`` at ``stage`` (1..N)."""
+        return int(self.lib.seaway_tree_node(self._h, branch, stage))
+
+    @staticmethod
+    def _colmajor(a: np.ndarray) -> np.ndarray:
+        """Stacked matrices (..., rows, cols) to contiguous column-major blocks."""
+        return np.ascontiguousarray(np.swapaxes(np.asarray(a, dtype=float), -1, -2))
+
+    def solve(self, **data: np.ndarray) -> int:
+        """Arguments by name (ROOT_FIELDS, BRANCH_FIELDS): matrices with their natural
+        shape, per branch and stage stacked in front ((md, N, rows, cols) for the nodes,
+        (md, N - 1, ...) for the edges between branch nodes, (md, ...) for the root's
+        edges). Returns HPIPM's status (0 = solved); results in u0, x, u."""
+        mats = {"Q0", "S0", "R0", "D0", "A0", "B0", "Q", "S", "R", "C", "D", "A", "B"}
+        arrs = []
+        for name in ROOT_FIELDS + BRANCH_FIELDS:
+            a = data[name]
+            a = self._colmajor(a) if name in mats else np.ascontiguousarray(a, dtype=float)
+            if a.size == 0:
+                a = np.zeros(1)
+            arrs.append(a)
+        status = self.lib.seaway_tree_solve(
+            self._h, *[a.ctypes.data_as(_DP) for a in arrs],
+            self.u0.ctypes.data_as(_DP), self.x.ctypes.data_as(_DP),
+            self.u.ctypes.data_as(_DP), ctypes.byref(self._iter))
+        self.iterations = int(self._iter.value)
+        return int(status)
