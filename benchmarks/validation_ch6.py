@@ -52,7 +52,8 @@ EFFECTIVENESS = (0.0, 0.2)
 PLANNERS = {
     "mpcc": {"type": "mpcc", "backend": "rti", "adapt_to_estimate": False},
     "mpcc_adapted": {"type": "mpcc", "backend": "rti", "adapt_to_estimate": True},
-    "rampc": {"type": "rampc", "horizon": RAMPC_HORIZON, "fault_force_N": 2.0},
+    "rampc": {"type": "rampc", "backend": "rti", "horizon": RAMPC_HORIZON,
+              "fault_force_N": 2.0},
 }
 
 

@@ -31,12 +31,12 @@ def _library() -> ctypes.CDLL | None:
     lib.seaway_tree_create.restype = ctypes.c_void_p
     lib.seaway_tree_create.argtypes = ([ctypes.c_int] * 6 + [_IP] + [ctypes.c_int] * 2
                                        + [_IP, ctypes.c_int, ctypes.c_int]
-                                       + [ctypes.c_double] * 2)
+                                       + [ctypes.c_double] * 4)
     lib.seaway_tree_free.argtypes = [ctypes.c_void_p]
     lib.seaway_tree_node.restype = ctypes.c_int
     lib.seaway_tree_node.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int]
     lib.seaway_tree_solve.restype = ctypes.c_int
-    lib.seaway_tree_solve.argtypes = [ctypes.c_void_p] + [_DP] * 33 + [_IP]
+    lib.seaway_tree_solve.argtypes = [ctypes.c_void_p] + [_DP] * 33 + [_IP, _DP]
     return lib
 
 
@@ -66,11 +66,14 @@ class TreeQP:
     stage N), ``ng`` general constraints ``lg <= C x + D u <= ug``; edges
     x_child = A x + B u + b. Every matrix is given as a dense array of its natural shape
     (rows, cols), the input dimensions padded to max(nu) (the leading entries count);
-    the wrapper passes it column-major."""
+    the wrapper passes it column-major. ``soft_l1 > 0`` softens the general constraints of
+    every node but the root with an exact L1 penalty (plus ``soft_l2`` / 2 s^2): the hard
+    solution when there is one, the least violation otherwise (``max_slack``)."""
 
     def __init__(self, md: int, N: int, nx0: int, nu0: int, ng0: int, nx: int,
                  nu: int | Sequence[int], ng: int, idxbx: Sequence[int], mode: str = "speed",
-                 iter_max: int = 50, tol: float = 1e-6, reg: float = 0.0) -> None:
+                 iter_max: int = 50, tol: float = 1e-6, reg: float = 0.0,
+                 soft_l1: float = 0.0, soft_l2: float = 0.0) -> None:
         lib = library()
         if lib is None:
             raise RuntimeError("the HPIPM tree binding could not be compiled")
@@ -82,12 +85,15 @@ class TreeQP:
         idx = (ctypes.c_int * max(len(idxbx), 1))(*idxbx)
         self.nbx = len(idxbx)
         self._h = lib.seaway_tree_create(md, N, nx0, nu0, ng0, nx, (ctypes.c_int * md)(*nub),
-                                         ng, self.nbx, idx, MODES[mode], iter_max, tol, reg)
+                                         ng, self.nbx, idx, MODES[mode], iter_max, tol, reg,
+                                         soft_l1, soft_l2)
         self.u0 = np.zeros(nu0)
         self.x = np.zeros((md, N, nx))
         self.u = np.zeros((md, N, nu))
         self.iterations = 0
+        self.max_slack = 0.0
         self._iter = ctypes.c_int(0)
+        self._slack = ctypes.c_double(0.0)
 
     def __del__(self) -> None:
         h = getattr(self, "_h", None)
@@ -120,6 +126,7 @@ class TreeQP:
         status = self.lib.seaway_tree_solve(
             self._h, *[a.ctypes.data_as(_DP) for a in arrs],
             self.u0.ctypes.data_as(_DP), self.x.ctypes.data_as(_DP),
-            self.u.ctypes.data_as(_DP), ctypes.byref(self._iter))
+            self.u.ctypes.data_as(_DP), ctypes.byref(self._iter), ctypes.byref(self._slack))
         self.iterations = int(self._iter.value)
+        self.max_slack = float(self._slack.value)
         return int(status)

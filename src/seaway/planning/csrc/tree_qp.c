@@ -11,7 +11,11 @@
  * columns are used. The edge into a node carries x = A x_dad + B u_dad + b. Cost per node
  * 1/2 [u;x]' [R S; S' Q] [u;x] + r'u + q'x. Matrices are column-major. Compiled with
  * the HPIPM and BLASFEO inside the CasADi wheel; the structure is fixed at creation and
- * a solve only copies numbers.
+ * a solve only copies numbers. With soft_l1 > 0 the general constraints of every node but
+ * the root are softened with slacks s >= 0 (C x + D u <= ug + s), costing
+ * soft_l1 * s + soft_l2 / 2 * s^2: an exact penalty, so the solution is the hard one
+ * whenever that exists and soft_l1 exceeds its multipliers, and the least violation
+ * otherwise.
  */
 #include <stdlib.h>
 #include <string.h>
@@ -24,7 +28,7 @@
 #include <hpipm_d_tree_ocp_qp_sol.h>
 
 typedef struct {
-    int md, N, nx0, nu0, ng0, nx, nu, ng, nbx, Nn;
+    int md, N, nx0, nu0, ng0, nx, nu, ng, nbx, Nn, soft;
     int *nub;             /* inputs of each branch's nodes (nu: the padded size) */
     double *buf;          /* scratch for the unpadded matrices */
     int *node;            /* node[b * N + k - 1]: the node of branch b at stage k */
@@ -42,13 +46,14 @@ typedef struct {
 
 void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const int *nub,
                          int ng, int nbx, const int *idxbx, int mode, int iter_max,
-                         double tol, double reg) {
+                         double tol, double reg, double soft_l1, double soft_l2) {
     seaway_tree *s = calloc(1, sizeof(seaway_tree));
     int nu = 0;
     s->nub = calloc(md, sizeof(int));
     for (int b = 0; b < md; ++b) { s->nub[b] = nub[b]; if (nub[b] > nu) nu = nub[b]; }
     s->md = md; s->N = N; s->nx0 = nx0; s->nu0 = nu0; s->ng0 = ng0;
     s->nx = nx; s->nu = nu; s->ng = ng; s->nbx = nbx;
+    s->soft = soft_l1 > 0 && ng > 0;
     s->mem_st = malloc(sctree_memsize(md, 1, N));
     sctree_create(md, 1, N, &s->st, s->mem_st);
     sctree_cast_to_tree(&s->st, &s->tt);
@@ -71,7 +76,7 @@ void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const
         for (int k = 1; k <= N; ++k) {
             int n = s->node[b * N + k - 1], leaf = k == N;
             nxv[n] = nx; nuv[n] = leaf ? 0 : nub[b]; nbxv[n] = nbx;
-            nbuv[n] = leaf ? 0 : nub[b]; ngv[n] = ng;
+            nbuv[n] = leaf ? 0 : nub[b]; ngv[n] = ng; nsv[n] = s->soft ? ng : 0;
         }
     s->mem_dim = malloc(d_tree_ocp_qp_dim_memsize(Nn));
     d_tree_ocp_qp_dim_create(Nn, &s->dim, s->mem_dim);
@@ -92,6 +97,22 @@ void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const
     if (reg > 0) d_tree_ocp_qp_ipm_arg_set_reg_prim(&reg, &s->arg);
     s->mem_ws = malloc(d_tree_ocp_qp_ipm_ws_memsize(&s->dim, &s->arg));
     d_tree_ocp_qp_ipm_ws_create(&s->dim, &s->arg, &s->ws, s->mem_ws);
+    if (s->soft) {       /* slack i softens general constraint i (index nb + i) */
+        int *idxs = calloc(ng, sizeof(int));
+        double *Z = calloc(ng, sizeof(double)), *z = calloc(ng, sizeof(double));
+        double *zero = calloc(ng, sizeof(double));
+        for (int b = 0; b < md; ++b)
+            for (int k = 1; k <= N; ++k) {
+                int n = s->node[b * N + k - 1];
+                int nb = nbx + (k == N ? 0 : nub[b]);
+                for (int i = 0; i < ng; ++i) { idxs[i] = nb + i; Z[i] = soft_l2; z[i] = soft_l1; }
+                d_tree_ocp_qp_set_idxs(n, idxs, &s->qp);
+                d_tree_ocp_qp_set_Zl(n, Z, &s->qp); d_tree_ocp_qp_set_Zu(n, Z, &s->qp);
+                d_tree_ocp_qp_set_zl(n, z, &s->qp); d_tree_ocp_qp_set_zu(n, z, &s->qp);
+                d_tree_ocp_qp_set_lls(n, zero, &s->qp); d_tree_ocp_qp_set_lus(n, zero, &s->qp);
+            }
+        free(idxs); free(Z); free(z); free(zero);
+    }
     /* box index sets */
     s->idxbx0 = calloc(nx0, sizeof(int));
     for (int i = 0; i < nx0; ++i) s->idxbx0[i] = i;
@@ -143,7 +164,7 @@ int seaway_tree_solve(void *h, double *Q0, double *S0, double *R0, double *q0, d
                       double *lbx, double *ubx, double *lbu, double *ubu,
                       double *C, double *D, double *lg, double *ug,
                       double *A, double *B, double *b,
-                      double *u0, double *x, double *u, int *iter) {
+                      double *u0, double *x, double *u, int *iter, double *max_slack) {
     seaway_tree *s = h;
     int md = s->md, N = s->N, nx0 = s->nx0, nu0 = s->nu0, ng0 = s->ng0;
     int nx = s->nx, nu = s->nu, ng = s->ng, nbx = s->nbx;
@@ -211,6 +232,13 @@ int seaway_tree_solve(void *h, double *Q0, double *S0, double *R0, double *q0, d
         int n = s->node[i];
         d_tree_ocp_qp_sol_get_x(n, &s->sol, x + i * nx);
         if ((i % N) != N - 1) d_tree_ocp_qp_sol_get_u(n, &s->sol, u + i * nu);
+    }
+    *max_slack = 0.0;
+    if (s->soft) {
+        for (int i = 0; i < md * N; ++i) {
+            d_tree_ocp_qp_sol_get_su(s->node[i], &s->sol, s->buf);
+            for (int j = 0; j < ng; ++j) if (s->buf[j] > *max_slack) *max_slack = s->buf[j];
+        }
     }
     return status;
 }

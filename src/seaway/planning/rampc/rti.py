@@ -26,9 +26,13 @@ first after a failed one, iterates to convergence; later solves run one iteratio
 most ``iterations`` while the primary plan's poses still move by more than ``step_tol``;
 an iteration cap, not a time budget, so runs are reproducible. A QP that HPIPM cannot
 solve (infeasible, or not converged) fails the solve and the planner applies its shifted
-plan. The tube values returned are exactly the recursion's (recomputed from the returned
-forces); only the dynamics carry a linearization gap, reported as the solve's
-``max_violation`` from the full nonlinear constraints of (6.7).
+plan, unless the relaxed QP has a solution: the same QP with the rows after the first
+input softened by an exact L1 penalty (the hard plan whenever one exists, the least
+violation otherwise); such a solve has the status ``relaxed`` and its plan is applied.
+While the hard problem stays infeasible the relaxed QP is solved directly. The tube
+values returned are exactly the recursion's (recomputed from the returned forces); only
+the dynamics carry a linearization gap, reported as the solve's ``max_violation`` from
+the full nonlinear constraints of (6.7).
 """
 
 from __future__ import annotations
@@ -56,6 +60,8 @@ HPIPM = {"mode": "speed_abs", "iter_max": 60, "tol": 1e-5, "reg": 1e-9}
 #: force and force-norm rows, m/s and rad/s for the velocity rows); half-spaces always
 MARGINS = {"force": 1.0, "norm": 0.5, "velocity": 0.1}
 SCREEN_ROUNDS = 4                    # QP solves per SQP iteration at most (rows added)
+#: exact L1 penalty (and a small quadratic one) of the relaxed QP, per unit of violation
+RELAX_L1, RELAX_L2 = 3e3, 300.0
 _SLOTS = (4, 6, 8, 10, 12, 14, 16, 20, 24, 28, 32, 40, 48, 64)
 
 
@@ -66,13 +72,18 @@ class RAMPCRTIBackend:
 
     def __init__(self, prob: RAMPCProblem, first_iterations: int = 25,
                  first_tol: float = 1e-5, iterations: int = 3, step_tol: float = 0.005,
-                 screen: bool = True) -> None:
+                 screen: bool = True, relax: bool = True) -> None:
         self.prob = prob
+        self.relax = relax
+        self.relaxed = False          # the last solve needed the relaxed QP
+        self.max_slack = 0.0
         self.first_iterations, self.first_tol = first_iterations, first_tol
         self.iterations, self.step_tol = iterations, step_tol
         self.screen = screen
         self._first = True
         self._failed_last = False
+        self._relaxing = False
+        self._allow_relax = True
         N, m, dk = prob.N, prob.m, prob.size.dk_s
         self.N, self.m, self.dk = N, m, dk
         nb = len(PLANS)
@@ -100,16 +111,18 @@ class RAMPCRTIBackend:
         self._g = ca.Function("rampc_rti_g", [prob.w, prob.p], [prob.g])
         self._cost = ca.Function("rampc_rti_cost_total", [prob.w, prob.p], [prob.cost])
         self._constant_rows()
-        self._qps: dict[int, TreeQP] = {}
+        self._qps: dict[tuple[int, bool], TreeQP] = {}
         self.qp: TreeQP | None = None
         self.qp_solves = 0
 
-    def _tree(self, ng: int) -> TreeQP:
-        if ng not in self._qps:
-            self._qps[ng] = TreeQP(len(PLANS), self.N, NZ, NUN, self.ng0, NXN, self.nu, ng,
-                                   [ID], mode=HPIPM["mode"], iter_max=HPIPM["iter_max"],
-                                   tol=HPIPM["tol"], reg=HPIPM["reg"])
-        return self._qps[ng]
+    def _tree(self, ng: int, soft: bool = False) -> TreeQP:
+        if (ng, soft) not in self._qps:
+            self._qps[(ng, soft)] = TreeQP(
+                len(PLANS), self.N, NZ, NUN, self.ng0, NXN, self.nu, ng, [ID],
+                mode=HPIPM["mode"], iter_max=HPIPM["iter_max"] + (40 if soft else 0),
+                tol=HPIPM["tol"], reg=HPIPM["reg"], soft_l1=RELAX_L1 if soft else 0.0,
+                soft_l2=RELAX_L2 if soft else 0.0)
+        return self._qps[(ng, soft)]
 
     # -- the parts of the QP that do not change ------------------------------------------
     def _constant_rows(self) -> None:
@@ -300,14 +313,26 @@ class RAMPCRTIBackend:
             Cq = np.take_along_axis(C, order[..., None], axis=2) * keep[..., None]
             Dq = np.take_along_axis(D, order[..., None], axis=2) * keep[..., None]
             ugq = np.where(keep, np.take_along_axis(ug, order, axis=2), BIG)
-            qp = self._tree(ng)
-            self.qp = qp
-            status = qp.solve(
+            data = dict(
                 **root, x0=z0, lbu0=self._lbu0, ubu0=self._ubu0, D0=self._D0, lg0=self._lg0,
                 ug0=self._ug0, A0=A0, B0=B0, b0=b0, **node_costs, lbx=self._lbx,
                 ubx=self._ubx, lbu=self._lbu, ubu=self._ubu, C=Cq, D=Dq,
                 lg=np.full(ugq.shape, -BIG), ug=ugq, A=A, B=B, b=bvec)
-            self.qp_solves += 1
+            # while the hard problem stays infeasible, go straight to the relaxed QP
+            status = -1
+            if not (self.relax and self._relaxing):
+                qp = self._tree(ng)
+                status = qp.solve(**data)
+                self.qp_solves += 1
+            if status != 0 and self.relax and self._allow_relax:
+                # no hard solution: the least-violation plan (exact L1 penalty) of the rows
+                # after the first input (that one stays in the tightened force polytope)
+                qp = self._tree(ng, soft=True)
+                status = qp.solve(**data)
+                self.qp_solves += 1
+                if status == 0:
+                    self.max_slack = max(self.max_slack, qp.max_slack)
+            self.qp = qp
             if status != 0:
                 raise RuntimeError(f"HPIPM returned status {status}")
             Xs, Us = qp.x, qp.u.copy()
@@ -371,7 +396,12 @@ class RAMPCRTIBackend:
         iters = self.first_iterations if cold else self.iterations
         tol = self.first_tol if cold else self.step_tol
         status, done, sol = SolveStatus.FAILED, 0, None
-        for _ in range(iters):
+        self.max_slack = 0.0
+        self._relaxing = self.relaxed
+        for it in range(iters):
+            # a later iteration of a warm solve that finds the hard QP infeasible stops
+            # there (keeping its last iterate) rather than relaxing
+            self._allow_relax = cold or it == 0 or self._relaxing
             try:
                 Zn, Fn, Tn, Dn = self._qp(Z, F, Tt, Dl, p, z0, boxes, a_w, rows, costs, cold)
             except (RuntimeError, np.linalg.LinAlgError):
@@ -392,6 +422,9 @@ class RAMPCRTIBackend:
                 break
         self._first = self._first and status is not SolveStatus.OK
         self._failed_last = status is not SolveStatus.OK
+        self.relaxed = status is SolveStatus.OK and self.max_slack > 1e-6
+        if self.relaxed:
+            status = SolveStatus.RELAXED
         if sol is None:
             ms = (time.perf_counter() - t0) * 1e3
             return PlanResult(SolveStatus.FAILED, warm.w, None, None, float("inf"), ms, 0,
