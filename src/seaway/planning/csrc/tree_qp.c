@@ -12,7 +12,7 @@
  * 1/2 [u;x]' [R S; S' Q] [u;x] + r'u + q'x. Matrices are column-major. Compiled with
  * the HPIPM and BLASFEO inside the CasADi wheel; the structure is fixed at creation and
  * a solve only copies numbers. With soft_l1 > 0 the general constraints of every node but
- * the root are softened with slacks s >= 0 (C x + D u <= ug + s), costing
+ * the root, and their state boxes, are softened with slacks s >= 0 (C x + D u <= ug + s), costing
  * soft_l1 * s + soft_l2 / 2 * s^2: an exact penalty, so the solution is the hard one
  * whenever that exists and soft_l1 exceeds its multipliers, and the least violation
  * otherwise.
@@ -76,7 +76,7 @@ void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const
         for (int k = 1; k <= N; ++k) {
             int n = s->node[b * N + k - 1], leaf = k == N;
             nxv[n] = nx; nuv[n] = leaf ? 0 : nub[b]; nbxv[n] = nbx;
-            nbuv[n] = leaf ? 0 : nub[b]; ngv[n] = ng; nsv[n] = s->soft ? ng : 0;
+            nbuv[n] = leaf ? 0 : nub[b]; ngv[n] = ng; nsv[n] = s->soft ? ng + nbx : 0;
         }
     s->mem_dim = malloc(d_tree_ocp_qp_dim_memsize(Nn));
     d_tree_ocp_qp_dim_create(Nn, &s->dim, s->mem_dim);
@@ -97,15 +97,20 @@ void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const
     if (reg > 0) d_tree_ocp_qp_ipm_arg_set_reg_prim(&reg, &s->arg);
     s->mem_ws = malloc(d_tree_ocp_qp_ipm_ws_memsize(&s->dim, &s->arg));
     d_tree_ocp_qp_ipm_ws_create(&s->dim, &s->arg, &s->ws, s->mem_ws);
-    if (s->soft) {       /* slack i softens general constraint i (index nb + i) */
-        int *idxs = calloc(ng, sizeof(int));
-        double *Z = calloc(ng, sizeof(double)), *z = calloc(ng, sizeof(double));
-        double *zero = calloc(ng, sizeof(double));
+    if (s->soft) {       /* slacks soften the state boxes (indices nbu..nb-1) and every
+                            general constraint (index nb + i) */
+        int ns = ng + nbx;
+        int *idxs = calloc(ns, sizeof(int));
+        double *Z = calloc(ns, sizeof(double)), *z = calloc(ns, sizeof(double));
+        double *zero = calloc(ns, sizeof(double));
         for (int b = 0; b < md; ++b)
             for (int k = 1; k <= N; ++k) {
                 int n = s->node[b * N + k - 1];
-                int nb = nbx + (k == N ? 0 : nub[b]);
-                for (int i = 0; i < ng; ++i) { idxs[i] = nb + i; Z[i] = soft_l2; z[i] = soft_l1; }
+                int nbu_ = k == N ? 0 : nub[b], nb = nbx + nbu_;
+                for (int i = 0; i < ns; ++i) {
+                    idxs[i] = i < nbx ? nbu_ + i : nb + i - nbx;
+                    Z[i] = soft_l2; z[i] = soft_l1;
+                }
                 d_tree_ocp_qp_set_idxs(n, idxs, &s->qp);
                 d_tree_ocp_qp_set_Zl(n, Z, &s->qp); d_tree_ocp_qp_set_Zu(n, Z, &s->qp);
                 d_tree_ocp_qp_set_zl(n, z, &s->qp); d_tree_ocp_qp_set_zu(n, z, &s->qp);
@@ -237,7 +242,8 @@ int seaway_tree_solve(void *h, double *Q0, double *S0, double *R0, double *q0, d
     if (s->soft) {
         for (int i = 0; i < md * N; ++i) {
             d_tree_ocp_qp_sol_get_su(s->node[i], &s->sol, s->buf);
-            for (int j = 0; j < ng; ++j) if (s->buf[j] > *max_slack) *max_slack = s->buf[j];
+            for (int j = 0; j < ng + nbx; ++j)
+                if (s->buf[j] > *max_slack) *max_slack = s->buf[j];
         }
     }
     return status;

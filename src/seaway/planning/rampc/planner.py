@@ -11,7 +11,8 @@ f_0 is applied, converted to thrust and angle per azimuth. Backends (``mpcc.back
 QP (:mod:`seaway.planning.rampc.rti`). When the diagnoser isolates a
 fault in thruster i, the primary plan is warm-started from thruster i's contingency plan,
 which was planned for exactly that case. A failed solve applies the shifted
-previous primary plan, as the chapter-3 planner does.
+previous primary plan, as the chapter-3 planner does; after RESEED_AFTER failed solves in
+a row every plan is re-seeded from the measured state.
 """
 
 from __future__ import annotations
@@ -60,6 +61,8 @@ def fps_box(flags: dict) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 Designs = TubeDesign | Mapping[str, TubeDesign]
+#: consecutive failed solves after which every plan is re-seeded from the measured state
+RESEED_AFTER = 2
 
 
 class RAMPCPlanner(MPCCPlanner):
@@ -82,6 +85,7 @@ class RAMPCPlanner(MPCCPlanner):
         self._contingency: dict[str, tuple[np.ndarray, np.ndarray]] = {}
         self._tubes: dict[str, np.ndarray] = {}
         self._isolated = False
+        self._fail_streak = 0
 
     @property
     def built(self) -> bool:
@@ -156,6 +160,11 @@ class RAMPCPlanner(MPCCPlanner):
             Za, Fa = (v.copy() for v in shifted[health.isolated_as])
         else:
             Za, Fa = sd.Zs, sd.Us
+        if self._fail_streak >= RESEED_AFTER:
+            # the shifted plans have drifted from the vessel for several steps: start every
+            # plan afresh from the measured state (as at the first step)
+            Za, Fa = self._initial_guess(sd.z0)
+            shifted = {plan: (Za.copy(), Fa.copy()) for plan in CONTINGENCY}
         guess = {"primary": self._tube_guess(Fa, Za),
                  **{plan: self._tube_guess(F, Z, plan) for plan, (Z, F) in shifted.items()}}
         p = self.prob.parameters(theta_bar, eta, self.u_ref, sd.q_u, sd.ref, sd.L, sd.lv)
@@ -166,6 +175,7 @@ class RAMPCPlanner(MPCCPlanner):
         res: PlanResult = self.backend.solve(p, lbw, ubw,
                                              WarmStart(self.prob.pack(guess), lam_g, lam_x))
         self._duals = (res.lam_g, res.lam_x) if res.usable else (None, None)
+        self._fail_streak = 0 if res.usable else self._fail_streak + 1
         if res.status is not SolveStatus.OK:
             self.failures += 1
         pred: dict[str, float] = {}
@@ -195,6 +205,7 @@ class RAMPCPlanner(MPCCPlanner):
                    "q_u": sd.q_u, "n_constrained": float(sd.L.shape[1]),
                    "cost": res.cost, "violation": res.max_violation, "s": self._s,
                    "failures": float(self.failures),
+                   "fallbacks": float(getattr(self.backend, "fallbacks", 0)),
                    "eta_max": float(eta.max()),
                    "delta_N": float(tubes["primary"][-1]),
                    "delta_N_contingency": float(max(tubes[c][-1] for c in CONTINGENCY)),

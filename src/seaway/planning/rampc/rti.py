@@ -29,7 +29,10 @@ solve (infeasible, or not converged) fails the solve and the planner applies its
 plan, unless the relaxed QP has a solution: the same QP with the rows after the first
 input softened by an exact L1 penalty (the hard plan whenever one exists, the least
 violation otherwise); such a solve has the status ``relaxed`` and its plan is applied.
-While the hard problem stays infeasible the relaxed QP is solved directly. The tube
+While the hard problem stays infeasible the relaxed QP is solved directly. When no QP
+can be solved at all (HPIPM stops at its minimum step on some linearizations after a
+fault), the step is handed to the IPOPT backend on the same problem (``fallbacks``
+counts them) and the next solve warm-starts from its plan. The tube
 values returned are exactly the recursion's (recomputed from the returned forces); only
 the dynamics carry a linearization gap, reported as the solve's ``max_violation`` from
 the full nonlinear constraints of (6.7).
@@ -72,9 +75,12 @@ class RAMPCRTIBackend:
 
     def __init__(self, prob: RAMPCProblem, first_iterations: int = 25,
                  first_tol: float = 1e-5, iterations: int = 3, step_tol: float = 0.005,
-                 screen: bool = True, relax: bool = True) -> None:
+                 screen: bool = True, relax: bool = True, fallback: bool = True) -> None:
         self.prob = prob
         self.relax = relax
+        self.fallback = fallback
+        self.fallbacks = 0            # solves handed to IPOPT (see solve)
+        self._ipopt = None
         self.relaxed = False          # the last solve needed the relaxed QP
         self.max_slack = 0.0
         self.first_iterations, self.first_tol = first_iterations, first_tol
@@ -375,6 +381,19 @@ class RAMPCRTIBackend:
             plans[plan] = {"z": Z[b], "f": F[b], "t": Tb, "delta": delta, "w": W}
         return self.prob.pack(plans)
 
+    def _fallback(self, p, lbw, ubw, warm, t0) -> PlanResult:
+        """IPOPT on (6.7) from the same warm start, when no QP could be solved."""
+        from seaway.planning.backends import IpoptBackend
+
+        if self._ipopt is None:
+            self._ipopt = IpoptBackend(self.prob, max_iter=300, max_wall_time_s=30.0)
+        self.fallbacks += 1
+        res = self._ipopt.solve(p, lbw, ubw, WarmStart(warm.w))
+        ms = (time.perf_counter() - t0) * 1e3
+        self._failed_last = not res.usable
+        return PlanResult(res.status, res.w, None, None, res.cost, ms, res.iterations,
+                          res.max_violation)
+
     def solve(self, p: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
               warm: WarmStart) -> PlanResult:
         prob = self.prob
@@ -397,6 +416,8 @@ class RAMPCRTIBackend:
         tol = self.first_tol if cold else self.step_tol
         status, done, sol = SolveStatus.FAILED, 0, None
         self.max_slack = 0.0
+        if not (np.all(np.isfinite(Z)) and np.all(np.isfinite(F))):
+            iters = 0                                    # nothing to linearize at
         self._relaxing = self.relaxed
         for it in range(iters):
             # a later iteration of a warm solve that finds the hard QP infeasible stops
@@ -421,11 +442,13 @@ class RAMPCRTIBackend:
             if step < tol:
                 break
         self._first = self._first and status is not SolveStatus.OK
-        self._failed_last = status is not SolveStatus.OK
+        self._failed_last = sol is None
         self.relaxed = status is SolveStatus.OK and self.max_slack > 1e-6
         if self.relaxed:
             status = SolveStatus.RELAXED
         if sol is None:
+            if self.fallback:
+                return self._fallback(p, lbw, ubw, warm, t0)
             ms = (time.perf_counter() - t0) * 1e3
             return PlanResult(SolveStatus.FAILED, warm.w, None, None, float("inf"), ms, 0,
                               float("inf"))
