@@ -91,7 +91,12 @@ def main() -> None:
     import active_fdi  # chapter 4: fault matrix and healthy campaign
 
     active_fdi.main(["--quick"] if args.quick else [])
-    results = ["bench/planner.json", "bench/setmembership.json", "bench/active_fdi.json"]
+    print()
+    import rampc  # chapter 6: the contingency RAMPC's closed-loop solve times
+
+    rampc.main(["--quick"] if args.quick else [])
+    results = ["bench/planner.json", "bench/setmembership.json", "bench/active_fdi.json",
+               "bench/rampc.json"]
     if not args.no_imazu:
         print()
         import imazu  # the 22 Imazu problems: the planner against the LOS baseline

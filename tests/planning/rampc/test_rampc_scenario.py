@@ -33,21 +33,31 @@ def test_rampc_needs_a_state_disturbance_and_dk_equal_dt():
     with pytest.raises(ScenarioError, match="planner.dk_s"):
         validate_mapping(_doc(dk_s=0.5), "x.yaml")
     with pytest.raises(ScenarioError, match="planner.backend"):
-        validate_mapping(_doc(backend="rti"), "x.yaml")
+        validate_mapping(_doc(backend="acados"), "x.yaml")
 
 
-def test_rampc_scenario_runs_a_few_steps(tmp_path, monkeypatch):
-    monkeypatch.setenv("SEAWAY_CACHE", str(tmp_path))
-    doc = _doc(horizon=4, design_grid_points=2, max_wall_time_s=20.0)
+@pytest.fixture(scope="module")
+def design_cache(tmp_path_factory):
+    """One design cache for both backends (the designs take most of the time)."""
+    return tmp_path_factory.mktemp("rampc_cache")
+
+
+@pytest.mark.parametrize("backend", ["ipopt", "rti"])
+def test_rampc_scenario_runs_a_few_steps(design_cache, tmp_path, monkeypatch, backend):
+    monkeypatch.setenv("SEAWAY_CACHE", str(design_cache))
+    doc = _doc(horizon=4, design_grid_points=2, max_wall_time_s=20.0, backend=backend)
     doc["duration"] = 0.5
     sc = validate_mapping(doc, "x.yaml")
+    before = set((design_cache / "rampc").glob("*"))
     r = build_run(sc)
     from seaway.planning.rampc.planner import RAMPCPlanner
 
     assert isinstance(r.controller, RAMPCPlanner)
-    assert not list((tmp_path / "rampc").glob("*"))     # the design waits for the first step
+    # the design waits for the first step
+    assert set((design_cache / "rampc").glob("*")) == before
     res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, r.controller, r.config, None)
-    assert list((tmp_path / "rampc").glob("design-*.json"))        # the design was cached
+    assert list((design_cache / "rampc").glob("design-*.json"))    # the design was cached
+    assert r.controller.backend.name == backend
     assert len(res.t) >= 2 and not res.collisions
     assert set(res.status) == {"ok"}, res.status
     from seaway.viz.rampc import plot_rampc
