@@ -191,7 +191,8 @@ def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
           "diagnoser (chapter 5), disturbance bound "
           f"{BOUND} and noise bound {NOISE} per sample (a fiftieth of section 5.8's; "
           "[rampc.md](rampc.md) says why), the same seeds for all three planners. "
-          f"(c) plans over {RAMPC_HORIZON} steps (4 s), (a) and (b) over 41. Simulated "
+          f"(c) plans over {RAMPC_HORIZON} steps (4 s) on the real-time backend "
+          "(`backend: rti`), (a) and (b) over 41 (chapter 3's RTI backend). Simulated "
           "durations in the stored runs (s): "
           + ", ".join(f"{d:g}" for d in sorted({float(r["simulated_s"]) for r in rows
                                                 if r.get("simulated_s") is not None}))
@@ -205,8 +206,9 @@ def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
           "tube while the true parameters were in that plan's box "
           "(`seaway.planning.rampc.validation.tube_checks`), summed over the four plans; "
           "*failed or relaxed solves*: steps whose solve did not return a plan that "
-          "satisfies every (for (c): tightened) constraint; the planner then applies its "
-          "shifted previous plan. Clearance is hull to hull.", ""]
+          "satisfies every (for (c): tightened) constraint; a relaxed step applies the "
+          "least-violation plan, a failed one the shifted previous plan. Clearance is hull "
+          "to hull.", ""]
     if pair_rows:
         md += ["Runs where (a) collides or passes closer than 0.5 m, and (c) on the same "
                "run:", "", "| run | (a) collided | (a) clearance (m) | (c) collided | "
@@ -216,7 +218,8 @@ def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
     fig = meta.get("figure")
     if fig:
         md += ["Primary and contingency plans with their tubes (like figure 6.2), from "
-               f"`scenarios/head_on_fault_rampc.yaml`: ![tubes]({fig})", "",
+               f"`scenarios/head_on_fault_rampc.yaml` ({meta.get('showcase_note', 'as shipped')}):"
+               f" ![tubes]({fig})", "",
                f"![tube check]({meta['figure_check']})", ""]
     if meta.get("showcase"):
         md += ["The shipped scenario's summary: `" + json.dumps(meta["showcase"]) + "`", ""]
@@ -235,6 +238,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--showcase-from", default="",
                     help="figures from this finished `seaway run` of head_on_fault_rampc "
                          "instead of running it again")
+    ap.add_argument("--showcase-note", default="as shipped",
+                    help="how the --showcase-from run differs from the shipped file")
     ap.add_argument("--encounters", default=",".join(ENCOUNTERS),
                     help="comma-separated subset of " + ", ".join(ENCOUNTERS))
     args = ap.parse_args(argv)
@@ -275,6 +280,7 @@ def main(argv: list[str] | None = None) -> int:
     for name in ("rampc_tubes.png", "rampc_tube_check.png"):
         if (show / name).exists():
             shutil.copy(show / name, img / f"validation-ch6-{name}")
+    meta["showcase_note"] = args.showcase_note
     meta["figure"] = "img/validation-ch6-rampc_tubes.png"
     meta["figure_check"] = "img/validation-ch6-rampc_tube_check.png"
     summary = json.loads((show / "summary.json").read_text())

@@ -45,8 +45,11 @@ Cost (6.7a): the chapter-3 path-following cost (3.3) on the primary plan, with t
 term q_thrust |f|^2 + q_lateral (Fy_l^2 + Fy_r^2) in place of the thrust and azimuth
 weights (q_lateral = q_azimuth / 16, the azimuth weight at 4 N of forward thrust, since
 alpha ~ Fy / Fx); each contingency plan's cost is the same scaled by
-``contingency_weight`` (section 6.4: small). The terminal ingredients (6.39)-(6.41) are
-not imposed (docs/rampc.md: no steady state to build them around when following a path).
+``contingency_weight`` (section 6.4: small), plus T_WEIGHT per N of every plan's t (so
+that t sits at the force norm and the tube is the tightest the forces allow). The
+terminal ingredients (6.39)-(6.41) are not imposed (docs/rampc.md: no steady state to
+build them around when following a path). Backends: IpoptBackend (the converged
+reference) and rampc.rti.RAMPCRTIBackend (SQP-RTI on HPIPM's tree QP).
 """
 
 from __future__ import annotations
