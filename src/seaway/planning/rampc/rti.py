@@ -29,13 +29,13 @@ solve (infeasible, or not converged) fails the solve and the planner applies its
 plan, unless the relaxed QP has a solution: the same QP with the rows after the first
 input softened by an exact L1 penalty (the hard plan whenever one exists, the least
 violation otherwise); such a solve has the status ``relaxed`` and its plan is applied.
-While the hard problem stays infeasible the relaxed QP is solved directly. When no QP
-can be solved at all (HPIPM stops at its minimum step on some linearizations after a
-fault), the step is handed to the IPOPT backend on the same problem (``fallbacks``
-counts them) and the next solve warm-starts from its plan. The tube
-values returned are exactly the recursion's (recomputed from the returned forces); only
-the dynamics carry a linearization gap, reported as the solve's ``max_violation`` from
-the full nonlinear constraints of (6.7).
+While the hard problem stays infeasible the relaxed QP is solved directly. A warm start
+far outside the region (a relaxed plan can be one) is replaced before linearizing
+(``_sane``). When no QP can be solved at all, the step is handed to the IPOPT backend on
+the same problem (``fallbacks`` counts them) and the next solve warm-starts from its
+plan. The tube values returned are exactly the recursion's (recomputed from the returned
+forces); only the dynamics carry a linearization gap, reported as the solve's
+``max_violation`` from the full nonlinear constraints of (6.7).
 """
 
 from __future__ import annotations
@@ -65,6 +65,9 @@ MARGINS = {"force": 1.0, "norm": 0.5, "velocity": 0.1}
 SCREEN_ROUNDS = 4                    # QP solves per SQP iteration at most (rows added)
 #: exact L1 penalty (and a small quadratic one) of the relaxed QP, per unit of violation
 RELAX_L1, RELAX_L2 = 3e3, 300.0
+#: a warm start whose velocities leave the design's box by more than this factor (or whose
+#: forces leave their bounds) is not linearized at: the RK4 step's Jacobians blow up there
+SANE_FACTOR = 3.0
 _SLOTS = (4, 6, 8, 10, 12, 14, 16, 20, 24, 28, 32, 40, 48, 64)
 
 
@@ -80,6 +83,7 @@ class RAMPCRTIBackend:
         self.relax = relax
         self.fallback = fallback
         self.fallbacks = 0            # solves handed to IPOPT (see solve)
+        self.resets = 0               # plans re-initialized from an insane warm start
         self._ipopt = None
         self.relaxed = False          # the last solve needed the relaxed QP
         self.max_slack = 0.0
@@ -394,6 +398,47 @@ class RAMPCRTIBackend:
         return PlanResult(res.status, res.w, None, None, res.cost, ms, res.iterations,
                           res.max_violation)
 
+    def _insane(self, Z: np.ndarray, F: np.ndarray) -> np.ndarray:
+        """Per plan: whether its iterate is outside the region the linearization means
+        anything in (non-finite, velocities beyond SANE_FACTOR x the design's box, forces
+        beyond their bounds)."""
+        s = self.prob.design.settings
+        vmax = SANE_FACTOR * np.array([max(abs(s.surge[0]), abs(s.surge[1])), s.sway_max,
+                                       s.yaw_rate_max])
+        finite = np.isfinite(Z).all(axis=(1, 2)) & np.isfinite(F).all(axis=(1, 2))
+        with np.errstate(invalid="ignore"):
+            vel = (np.abs(Z[:, :, 3:6]) <= vmax).all(axis=(1, 2))
+            idx = np.asarray(FORCE_THRUSTER)
+            frc = (np.abs(F) <= SANE_FACTOR * self.prob.t_bar[idx]).all(axis=(1, 2))
+        return ~(finite & vel & frc)
+
+    def _sane(self, Z, F, z0, boxes):
+        """Replace an insane plan's iterate (``_insane``) by the primary's, or, if that
+        is insane too, by a nominal roll-out from z0 at the previous plan's first force
+        (clipped), so that every QP linearizes at a physical trajectory."""
+        bad = self._insane(Z, F)
+        if not bad.any():
+            return Z, F
+        Z, F = Z.copy(), F.copy()
+        if bad[0]:
+            f = np.nan_to_num(F[0, 0], nan=0.0, posinf=0.0, neginf=0.0)
+            idx = np.asarray(FORCE_THRUSTER)
+            f = np.clip(f, -self.prob.t_bar[idx], self.prob.t_bar[idx])
+            Z[0, 0] = z0
+            F[0] = f
+            th = boxes[0][0]
+            for k in range(self.N):
+                xn = np.asarray(self.prob.em.step(Z[0, k, :NX], f, th)).ravel()
+                Z[0, k + 1, :NX] = xn
+                Z[0, k + 1, NX] = Z[0, k, NX] + self.dk * Z[0, k, 3]
+        for b in np.flatnonzero(bad):
+            if b:
+                Z[b], F[b] = Z[0], F[0]
+                cols = [j for j in range(NF) if FORCE_THRUSTER[j] == b - 1]
+                F[b, 1:, cols] = 0.0
+        self.resets += int(bad.sum())
+        return Z, F
+
     def solve(self, p: np.ndarray, lbw: np.ndarray, ubw: np.ndarray,
               warm: WarmStart) -> PlanResult:
         prob = self.prob
@@ -416,8 +461,7 @@ class RAMPCRTIBackend:
         tol = self.first_tol if cold else self.step_tol
         status, done, sol = SolveStatus.FAILED, 0, None
         self.max_slack = 0.0
-        if not (np.all(np.isfinite(Z)) and np.all(np.isfinite(F))):
-            iters = 0                                    # nothing to linearize at
+        Z, F = self._sane(Z, F, z0, boxes)
         self._relaxing = self.relaxed
         for it in range(iters):
             # a later iteration of a warm solve that finds the hard QP infeasible stops
