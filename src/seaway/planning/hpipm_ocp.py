@@ -9,6 +9,7 @@ N = 41 in conversions and set-up; this binding passes numpy buffers by pointer.
 from __future__ import annotations
 
 import ctypes
+import functools
 from importlib import resources
 
 import numpy as np
@@ -33,14 +34,10 @@ def _library() -> ctypes.CDLL | None:
     return lib
 
 
-_LIB: ctypes.CDLL | None | bool = False
-
-
+@functools.cache
 def library() -> ctypes.CDLL | None:
-    global _LIB
-    if _LIB is False:
-        _LIB = _library()
-    return _LIB
+    """The compiled binding (built once per process), or None without a C compiler."""
+    return _library()
 
 
 class OcpQP:

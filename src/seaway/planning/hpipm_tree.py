@@ -11,6 +11,7 @@ only, and stacking the four plans into one chain would make every stage 4x wider
 from __future__ import annotations
 
 import ctypes
+import functools
 from collections.abc import Sequence
 from importlib import resources
 
@@ -40,14 +41,10 @@ def _library() -> ctypes.CDLL | None:
     return lib
 
 
-_LIB: ctypes.CDLL | None | bool = False
-
-
+@functools.cache
 def library() -> ctypes.CDLL | None:
-    global _LIB
-    if _LIB is False:
-        _LIB = _library()
-    return _LIB
+    """The compiled binding (built once per process), or None without a C compiler."""
+    return _library()
 
 
 #: the solve arguments in order, with their shapes (see :meth:`TreeQP.solve`)
