@@ -16,6 +16,7 @@ from seaway.colregs.constraints import (
     max_rotation,
     shifted_prediction,
     ship_halfspace,
+    ship_halfspaces,
 )
 from seaway.types import ObstacleState, Role
 
@@ -95,6 +96,28 @@ def test_rotated_half_space_always_separates(px, py, psi, alpha):
     assert _support_gap(n, b, corners) >= -1e-9          # never cuts the rounded rectangle
     if np.hypot(*(p_hat - q)) >= RHO:
         assert n @ p_hat <= b + 1e-9                      # and keeps the prediction feasible
+
+
+@settings(max_examples=300, deadline=None)
+@given(px=st.floats(-30, 30), py=st.floats(-30, 30), psi=st.floats(-math.pi, math.pi),
+       alpha=st.floats(0, 1), margin=st.floats(0, 2))
+def test_rotation_with_a_margin_keeps_the_prediction_feasible_when_tightened(
+        px, py, psi, alpha, margin):
+    # a planner tightening the half-space by `margin` (chapter 6's tube) must find its
+    # own shifted plan still feasible, or every re-plan moves each stage by the margin
+    sh = ship(0, 0, psi)
+    corners = inflated_corners(sh, sh.position, CFG)
+    p_hat = np.array([px, py])
+    q = closest_on_rectangle(p_hat, corners)
+    n, b, _ = ship_halfspaces(p_hat[None], corners[None], sh.position[None], RHO, alpha,
+                              np.array([margin]))
+    n, b = n[0], b[0]
+    assert _support_gap(n, b, corners) >= -1e-9
+    if np.hypot(*(p_hat - q)) >= RHO + margin:
+        assert n @ p_hat <= b - margin + 1e-9
+    n0, b0, _ = ship_halfspace(p_hat, corners, sh.position, RHO, alpha)
+    if margin == 0.0:
+        np.testing.assert_allclose(n, n0)                 # no margin: (3.28) as before
 
 
 def test_stand_on_ships_give_no_constraint_and_apparent_rule_freezes_stage_1():

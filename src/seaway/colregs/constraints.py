@@ -103,7 +103,8 @@ def closest_on_rectangle(p: np.ndarray, corners: np.ndarray) -> np.ndarray:
 
 
 def ship_halfspaces(p_hat: np.ndarray, corners: np.ndarray, centres: np.ndarray, rho: float,
-                    alpha: float | np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                    alpha: float | np.ndarray, margin: np.ndarray | float = 0.0
+                    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(L, l, j) of (3.31)-(3.32) for K stages at once: L^T p <= l and the active corner j.
 
     p_hat (K, 2), corners (K, 4, 2), centres (K, 2). n_0 points from p_hat to the
@@ -117,6 +118,12 @@ def ship_halfspaces(p_hat: np.ndarray, corners: np.ndarray, centres: np.ndarray,
     Where p_hat lies inside the inflated rectangle (no side is defined there), the
     normal of the nearest earlier stage is kept, so the plan is pushed out on the
     side the encounter has already chosen.
+
+    ``margin`` (per stage, m): a planner that tightens the half-spaces by this much (the
+    tube of chapter 6, (6.38)) gets the largest rotation that keeps p_hat feasible for the
+    *tightened* half-space, arccos((rho + margin) / dist). With the rotation of (3.28)
+    the prediction lies on the boundary, and every re-plan would have to move each stage
+    by its tightening again. The offset l stays untightened.
     """
     q = closest_on_rectangle(p_hat, corners)
     rel = q - p_hat
@@ -128,8 +135,10 @@ def ship_halfspaces(p_hat: np.ndarray, corners: np.ndarray, centres: np.ndarray,
     n0 = np.where((dist > 1e-9)[:, None], rel / np.maximum(dist, 1e-12)[:, None],
                   np.where((norm_away > 1e-9)[:, None],
                            away / np.maximum(norm_away, 1e-12)[:, None], fwd))
-    theta = np.where(dist > rho, np.arccos(np.minimum(rho / np.maximum(dist, 1e-12), 1.0)),
-                     0.0)
+    margin = np.broadcast_to(np.asarray(margin, dtype=float), dist.shape)
+    r_rot = rho + margin
+    theta = np.where(dist > r_rot,
+                     np.arccos(np.minimum(r_rot / np.maximum(dist, 1e-12), 1.0)), 0.0)
     phi = -np.asarray(alpha, dtype=float) * theta
     todo = np.ones(len(dist), dtype=bool)
     n = np.empty_like(n0)
@@ -141,7 +150,7 @@ def ship_halfspaces(p_hat: np.ndarray, corners: np.ndarray, centres: np.ndarray,
         proj = np.einsum("kmc,kc->km", corners, nn)
         jj = np.argmin(proj, axis=1)
         bb = proj[np.arange(len(jj)), jj] - rho
-        ok = (np.sum(nn * p_hat, 1) <= bb + 1e-12) | (phi == 0.0)
+        ok = (np.sum(nn * p_hat, 1) <= bb - margin + 1e-12) | (phi == 0.0)
         done = todo & ok
         n[done], b[done], j[done] = nn[done], bb[done], jj[done]
         todo &= ~ok
@@ -219,7 +228,8 @@ def shifted_prediction(prev_positions: np.ndarray | None, p_now: np.ndarray, n_s
 
 def generate(p_hat: np.ndarray, ships: tuple[ObstacleState, ...], roles: dict[str, Role],
              rho: float, dk: float, cfg: ConstraintSettings,
-             apparent: dict[str, bool] | None = None) -> Halfspaces:
+             apparent: dict[str, bool] | None = None,
+             margin: np.ndarray | None = None) -> Halfspaces:
     """Half-spaces for every ship and stage k = 0..N (stage 0 is informational).
 
     ``apparent[name]`` True applies Rule 8.b to a give-way ship: the constraint built from
@@ -230,7 +240,8 @@ def generate(p_hat: np.ndarray, ships: tuple[ObstacleState, ...], roles: dict[st
     1000-run campaign, docs/scoring.md).
     With ``cfg.apparent_adds`` it is added as an extra column next to the
     prediction-based one (which alone knows where the ship will be); otherwise it
-    replaces it, as printed.
+    replaces it, as printed. ``margin`` (N + 1,): the planner's tightening per stage
+    (ship_halfspaces; None: 0, chapter 3).
     """
     n1 = len(p_hat)
     m = len(ships)
@@ -255,7 +266,8 @@ def generate(p_hat: np.ndarray, ships: tuple[ObstacleState, ...], roles: dict[st
         freeze = c >= m or (i in frozen and not cfg.apparent_adds)
         idx = np.minimum(stages, 1) if freeze else stages
         corners = inflated_corners(sh, centres[idx], cfg)
-        n, b, j = ship_halfspaces(p_hat[idx], corners, centres[idx], rho, alpha)
+        n, b, j = ship_halfspaces(p_hat[idx], corners, centres[idx], rho, alpha,
+                                  0.0 if margin is None else margin[idx])
         L[:, c], lb[:, c], active[:, c], corner[:, c] = n, b, True, j
     return Halfspaces(L=L, l=lb, active=active, corner=corner, ship=owner)
 

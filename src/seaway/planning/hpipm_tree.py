@@ -107,15 +107,33 @@ class TreeQP:
         """Stacked matrices (..., rows, cols) to contiguous column-major blocks."""
         return np.ascontiguousarray(np.swapaxes(np.asarray(a, dtype=float), -1, -2))
 
+    def shapes(self) -> dict[str, tuple[int, ...]]:
+        """The shape :meth:`solve` expects of each argument."""
+        md, N, nx0, nu0, ng0 = self.md, self.N, self.nx0, self.nu0, self.ng0
+        nx, nu, ng, nbx = self.nx, self.nu, self.ng, self.nbx
+        return {"Q0": (nx0, nx0), "S0": (nu0, nx0), "R0": (nu0, nu0), "q0": (nx0,),
+                "r0": (nu0,), "x0": (nx0,), "lbu0": (nu0,), "ubu0": (nu0,),
+                "D0": (ng0, nu0), "lg0": (ng0,), "ug0": (ng0,), "A0": (md, nx, nx0),
+                "B0": (md, nx, nu0), "b0": (md, nx), "Q": (md, N, nx, nx),
+                "S": (md, N, nu, nx), "R": (md, N, nu, nu), "q": (md, N, nx),
+                "r": (md, N, nu), "lbx": (md, N, nbx), "ubx": (md, N, nbx),
+                "lbu": (md, N, nu), "ubu": (md, N, nu), "C": (md, N, ng, nx),
+                "D": (md, N, ng, nu), "lg": (md, N, ng), "ug": (md, N, ng),
+                "A": (md, N - 1, nx, nx), "B": (md, N - 1, nx, nu), "b": (md, N - 1, nx)}
+
     def solve(self, **data: np.ndarray) -> int:
         """Arguments by name (ROOT_FIELDS, BRANCH_FIELDS): matrices with their natural
         shape, per branch and stage stacked in front ((md, N, rows, cols) for the nodes,
         (md, N - 1, ...) for the edges between branch nodes, (md, ...) for the root's
         edges). Returns HPIPM's status (0 = solved); results in u0, x, u."""
         mats = {"Q0", "S0", "R0", "D0", "A0", "B0", "Q", "S", "R", "C", "D", "A", "B"}
+        shapes = self.shapes()
         arrs = []
         for name in ROOT_FIELDS + BRANCH_FIELDS:
             a = data[name]
+            if np.shape(a) != shapes[name]:     # the C side reads exactly these sizes
+                raise ValueError(f"TreeQP.solve: {name} has shape {np.shape(a)}, the QP "
+                                 f"needs {shapes[name]}")
             a = self._colmajor(a) if name in mats else np.ascontiguousarray(a, dtype=float)
             if a.size == 0:
                 a = np.zeros(1)

@@ -192,6 +192,11 @@ class MPCCPlanner:
         pts = self.path.points(sc)
         return np.vstack([pts[:, 0], pts[:, 1], self.path.tangent_angles(sc), sc])
 
+    def _rotation_margin(self) -> np.ndarray | None:
+        """Per-stage tightening of the rule half-spaces (m), for their rotation
+        (constraints.ship_halfspaces); chapter 3 tightens nothing."""
+        return None
+
     # -- the control step ------------------------------------------------------------
     def _prepare(self, obs: Observation) -> StepData:
         """Everything of a step before the solve (Algorithm 1): s, roles, the shifted
@@ -218,7 +223,7 @@ class MPCCPlanner:
 
         # constraints for GW / EM ships, packed into at most m slots (nearest first)
         hs = generate(Zs[:, :2], obs.obstacles, self.roles, self.rho, dk, self.cfg.constraints,
-                      apparent)
+                      apparent, self._rotation_margin())
         cols = [c for c in range(hs.L.shape[1]) if hs.active[1:, c].any()]
         if len(cols) > m:
             dist = [float(np.hypot(*(obs.obstacles[hs.ship[c]].position - y[:2]))) for c in cols]

@@ -95,3 +95,11 @@ def test_tree_nodes_are_breadth_first():
     qp = TreeQP(MD, N, NX0, NU0, NG0, NX, NUB, NG, [2])
     assert [qp.node(b, k) for k in range(1, N + 1) for b in range(MD)] == list(
         range(1, MD * N + 1))
+
+
+def test_data_of_the_wrong_size_is_refused_before_it_reaches_c():
+    # a QP built for more rows than the data holds once read past the arrays (a crash)
+    d = _data(np.random.default_rng(0))
+    qp = TreeQP(MD, N, NX0, NU0, NG0, NX, NUB, NG + 2, [2])
+    with pytest.raises(ValueError, match="C has shape"):
+        qp.solve(**d)

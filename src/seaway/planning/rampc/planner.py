@@ -50,13 +50,21 @@ class RAMPCSettings:
 
 
 def fps_box(flags: dict) -> tuple[np.ndarray, np.ndarray] | None:
-    """(theta_bar, eta) of (6.19) from a set-membership diagnoser's flags, or None."""
+    """(theta_bar, eta) of (6.19) from a set-membership diagnoser's flags, or None: the
+    bounding box of the diagnoser's FPS box intersected with the fault set (6.4)."""
     try:
         lo = np.array([flags[f"fps_lo_{t}"] for t in THRUSTER_NAMES], dtype=float)
         hi = np.array([flags[f"fps_hi_{t}"] for t in THRUSTER_NAMES], dtype=float)
     except KeyError:
         return None
     lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
+    # the feasible set lies in the prior set Theta_0 = {theta in [0, 1]^3: sum theta >= 2}
+    # (6.4), single faults: theta_i >= 2 - sum_{j != i} hi_j. Once a thruster is known to
+    # be faulty the others are known healthy, also those the diagnoser cannot excite
+    # (the bow thruster's box stays [0, 1] while the plans leave it nearly idle)
+    floor = 2.0 - (hi.sum() - hi)
+    if np.all(np.maximum(lo, floor) <= hi):        # empty: a multiple fault, keep the box
+        lo = np.maximum(lo, floor)
     return 0.5 * (lo + hi), 0.5 * np.maximum(hi - lo, 0.0)
 
 
@@ -129,11 +137,26 @@ class RAMPCPlanner(MPCCPlanner):
     def _tube_guess(self, F: np.ndarray, Z: np.ndarray, plan: str = "primary"
                     ) -> dict[str, np.ndarray]:
         N, d = self.prob.N, self.designs[plan]
-        delta = d.n_bar * d.rho ** np.arange(N + 1) + d.d_bar * (
-            1 - d.rho ** np.arange(N + 1)) / (1 - d.rho)
-        delta = np.minimum(delta, d.delta_bar)
-        return {"z": Z, "f": F, "t": norm_epigraph(F), "delta": delta,
+        return {"z": Z, "f": F, "t": norm_epigraph(F), "delta": self._nominal_tube(plan),
                 "w": np.full(N, d.d_bar)}
+
+    def _nominal_tube(self, plan: str) -> np.ndarray:
+        """delta_k of (6.7d) with w = d_bar (no parametric part), k = 0..N."""
+        k, d = np.arange(self.prob.N + 1), self.designs[plan]
+        delta = d.n_bar * d.rho ** k + d.d_bar * (1 - d.rho ** k) / (1 - d.rho)
+        return np.minimum(delta, d.delta_bar)
+
+    def _rotation_margin(self) -> np.ndarray:
+        """eps_o delta_k of (6.38) per stage, the largest over the plans, from the previous
+        tubes shifted by one step (the nominal tube guess at the first step): the rule
+        half-spaces then rotate no further than keeps the shifted plan feasible."""
+        N = self.prob.N
+        out = np.zeros(N + 1)
+        for plan, d in self.designs.items():
+            prev = self._tubes.get(plan)
+            delta = self._nominal_tube(plan) if prev is None else np.r_[prev[1:], prev[-1]]
+            out = np.maximum(out, d.eps_o * delta)
+        return out
 
     def step(self, obs: Observation) -> ControlOutput:
         self.prob                                  # noqa: B018 (builds it at the first step)

@@ -317,7 +317,8 @@ class RAMPCRTIBackend:
         root, node_costs = costs
         for _ in range(SCREEN_ROUNDS):
             count = int(sel.sum(axis=2).max())
-            ng = next((s for s in _SLOTS if s >= count), count)
+            # a slot of QP sizes (one workspace each), never more rows than there are
+            ng = min(next((s for s in _SLOTS if s >= count), count), C.shape[2])
             order = np.argsort(~sel, axis=2, kind="stable")[:, :, :ng]
             keep = np.take_along_axis(sel, order, axis=2)
             Cq = np.take_along_axis(C, order[..., None], axis=2) * keep[..., None]
