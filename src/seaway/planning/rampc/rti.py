@@ -22,20 +22,25 @@ current iterate, and checks every row at the QP's solution: a row violated there
 added and the QP solved again. The cold first solve keeps all rows.
 
 As the chapter-3 RTI backend (:mod:`seaway.planning.rti`): the first solve, and the
-first after a failed one, iterates to convergence; later solves run one iteration and at
-most ``iterations`` while the primary plan's poses still move by more than ``step_tol``;
-an iteration cap, not a time budget, so runs are reproducible. A QP that HPIPM cannot
+first after a failed one, iterates to convergence; later solves run ``iterations`` (1:
+real-time iteration; more while the primary plan's poses still move by more than
+``step_tol``); an iteration cap, not a time budget, so runs are reproducible. In the
+four-ship crowd run of benchmarks/rampc.py 3 iterations cost 2x the time of 1 with no
+fewer relaxed steps (docs/rampc.md). A QP that HPIPM cannot
 solve (infeasible, or not converged) fails the solve and the planner applies its shifted
 plan, unless the relaxed QP has a solution: the same QP with the rows after the first
 input softened by an exact L1 penalty (the hard plan whenever one exists, the least
 violation otherwise); such a solve has the status ``relaxed`` and its plan is applied.
 While the hard problem stays infeasible the relaxed QP is solved directly. A warm start
 far outside the region (a relaxed plan can be one) is replaced before linearizing
-(``_sane``). When no QP can be solved at all, the step is handed to the IPOPT backend on
-the same problem (``fallbacks`` counts them) and the next solve warm-starts from its
-plan. The tube values returned are exactly the recursion's (recomputed from the returned
-forces); only the dynamics carry a linearization gap, reported as the solve's
-``max_violation`` from the full nonlinear constraints of (6.7).
+(``_sane``). When no QP can be solved at all, the solve fails (the planner applies its
+shifted plan); with ``fallback`` it is handed to the IPOPT backend on the same problem
+instead (``fallbacks`` counts them; off by default: in the four-ship crowd run IPOPT
+took up to 48 s on such a step and found 10 of 16 infeasible). The tube values returned
+are exactly the recursion's (recomputed from the returned forces), and so is the first
+predicted state (the RK4 step from the measured state); the later stages carry the
+linearization gap, reported as the solve's ``max_violation`` from the full nonlinear
+constraints of (6.7).
 """
 
 from __future__ import annotations
@@ -61,7 +66,7 @@ T_REG = 1e-6                         # curvature on t (keeps R definite)
 HPIPM = {"mode": "speed_abs", "iter_max": 60, "tol": 1e-5, "reg": 1e-9}
 #: a warm solve keeps a row whose slack at the current iterate is below this (N for the
 #: force and force-norm rows, m/s and rad/s for the velocity rows); half-spaces always
-MARGINS = {"force": 1.0, "norm": 0.5, "velocity": 0.1}
+MARGINS = {"force": 1.0, "norm": 0.5, "velocity": 1.0}
 SCREEN_ROUNDS = 4                    # QP solves per SQP iteration at most (rows added)
 #: exact L1 penalty (and a small quadratic one) of the relaxed QP, per unit of violation
 RELAX_L1, RELAX_L2 = 3e3, 300.0
@@ -77,8 +82,8 @@ class RAMPCRTIBackend:
     name = "rti"
 
     def __init__(self, prob: RAMPCProblem, first_iterations: int = 25,
-                 first_tol: float = 1e-5, iterations: int = 3, step_tol: float = 0.005,
-                 screen: bool = True, relax: bool = True, fallback: bool = True) -> None:
+                 first_tol: float = 1e-5, iterations: int = 1, step_tol: float = 0.005,
+                 screen: bool = True, relax: bool = True, fallback: bool = False) -> None:
         self.prob = prob
         self.relax = relax
         self.fallback = fallback
@@ -104,6 +109,7 @@ class RAMPCRTIBackend:
         lin = ca.Function("rampc_rti_lin", [x, f, th],
                           [xn, ca.vec(ca.jacobian(xn, x)), ca.vec(ca.jacobian(xn, f))])
         self._lin = compiled(lin.map(nb * N, "serial"))
+        self._step1 = ca.Function("rampc_rti_step", [x, f, th], [xn]).map(nb)
         # the quadratic cost (3.3) of a stage: Hessian and gradient at zero
         z, fz = ca.SX.sym("z", NZ), ca.SX.sym("f", NF)
         r, ur, qu = ca.SX.sym("r", 4), ca.SX.sym("ur"), ca.SX.sym("qu")
@@ -369,11 +375,17 @@ class RAMPCRTIBackend:
         Dn[:, 1:] = Xs[:, :, ID]
         return Zn, Fn, Tn, Dn
 
-    def _pack(self, Z, F, T, Dl, a_w) -> np.ndarray:
+    def _pack(self, Z, F, T, Dl, a_w, boxes) -> np.ndarray:
         """The decision vector of (6.7). t is raised to the epigraph of the forces where
         the QP's tolerance left it below (or where it is free: no uncertainty), and the
         tube is recomputed from it by (6.7d)-(6.7e): the returned tube is exactly the
-        recursion's, never smaller."""
+        recursion's, never smaller. The first predicted state of every plan is the RK4
+        step (6.7c) from the measured state with the applied input, not its
+        linearization: the one-step tube (tube_checks) is then exactly the theory's."""
+        Z = Z.copy()
+        th = np.array([b[0] for b in boxes])
+        Z[:, 1, :NX] = np.asarray(self._step1(Z[:, 0, :NX].T, F[:, 0].T, th.T)).T
+        Z[:, 1, NX] = Z[:, 0, NX] + Z[:, 0, 3] * self.dk
         plans = {}
         for b, plan in enumerate(PLANS):
             epi = norm_epigraph(F[b])
@@ -497,7 +509,7 @@ class RAMPCRTIBackend:
             ms = (time.perf_counter() - t0) * 1e3
             return PlanResult(SolveStatus.FAILED, warm.w, None, None, float("inf"), ms, 0,
                               float("inf"))
-        wn = self._pack(*sol, a_w)
+        wn = self._pack(*sol, a_w, boxes)
         g = np.asarray(self._g(wn, p)).ravel()
         viol = constraint_violation(prob, g, wn, lbw, ubw)
         cost = float(self._cost(wn, p))
