@@ -121,9 +121,10 @@ def table(rows: list[dict]) -> tuple[list[str], dict]:
         by.setdefault(r["planner_name"], []).append(r)
     head = ("| planner | runs | errors | collisions | min clearance p5 / median (m) | "
             "runs passing every COLREG check | failed or relaxed solves (steps) | "
+            "true state outside a rule half-space / the velocity region (steps) | "
             "tube violations (steps, any plan) | cross-track mean (m) | goal reached | "
             "time to goal median (s) | solve median / p95 (ms) |")
-    lines = [head, "|" + "---|" * 12]
+    lines = [head, "|" + "---|" * 13]
     stats = {}
     for name in PLANNERS:
         rs = by.get(name, [])
@@ -134,7 +135,10 @@ def table(rows: list[dict]) -> tuple[list[str], dict]:
         tube_steps = 0
         tube_viol = 0
         viol_steps = 0
+        hs_out = region_out = 0
         for r in ok:
+            hs_out += int(_num(r.get("constraint_checks.halfspace_violations")) or 0)
+            region_out += int(_num(r.get("constraint_checks.region_violations")) or 0)
             for plan in ("primary", "left", "right", "bow"):
                 tube_steps += int(_num(r.get(f"tube_checks.{plan}.steps")) or 0)
                 tube_viol += int(_num(r.get(f"tube_checks.{plan}.violations")) or 0)
@@ -148,10 +152,12 @@ def table(rows: list[dict]) -> tuple[list[str], dict]:
         lines.append(
             f"| ({'abc'[list(PLANNERS).index(name)]}) {name} | {len(rs)} | "
             f"{len(rs) - len(ok)} | {coll} | {_pct(clear, 5)} / {_pct(clear, 50)} | "
-            f"{comp} | {viol_steps} | {tube} | {_pct(xte, 50)} | {goal} | "
+            f"{comp} | {viol_steps} | {hs_out} / {region_out} | {tube} | {_pct(xte, 50)} | "
+            f"{goal} | "
             f"{_pct(tgoal, 50)} | {_pct(sm, 50)} / {_pct(sp, 95)} |")
         stats[name] = {"runs": len(rs), "errors": len(rs) - len(ok), "collisions": coll,
-                       "tube_violations": tube_viol, "tube_steps": tube_steps}
+                       "tube_violations": tube_viol, "tube_steps": tube_steps,
+                       "halfspace_violations": hs_out, "region_violations": region_out}
     return lines, stats
 
 
@@ -207,8 +213,13 @@ def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
           "(`seaway.planning.rampc.validation.tube_checks`), summed over the four plans; "
           "*failed or relaxed solves*: steps whose solve did not return a plan that "
           "satisfies every (for (c): tightened) constraint; a relaxed step applies the "
-          "least-violation plan, a failed one the shifted previous plan. Clearance is hull "
-          "to hull.", ""]
+          "least-violation plan, a failed one the shifted previous plan: for (c) a relaxed "
+          "plan is one that violates a tightened constraint; "
+          "*true state outside*: steps at which the true pose at t + 1 left a rule "
+          "half-space the planner imposed on its first stage at t (untightened), or the "
+          "true surge, sway or yaw rate left the velocity bounds of Z (6.5) "
+          "(`seaway.planning.rampc.validation.constraint_checks`; the same constraints for "
+          "all three planners). Clearance is hull to hull.", ""]
     if pair_rows:
         md += ["Runs where (a) collides or passes closer than 0.5 m, and (c) on the same "
                "run:", "", "| run | (a) collided | (a) clearance (m) | (c) collided | "

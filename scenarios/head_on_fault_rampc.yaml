@@ -5,7 +5,9 @@
 # contingency plan is robust to any single thruster fault (6.4) and shares the first
 # input with it (6.7j). The bounds are a fiftieth of chapter 5's: with chapter 5's
 # bounds the tube outgrows the force limits within a few steps (docs/rampc.md), and the
-# horizon is 16 steps (4 s) for the same reason.
+# horizon is 16 steps (4 s) for the same reason. The planner runs on the real-time
+# backend (SQP-RTI on HPIPM's tree QP); `backend: ipopt` is the converged reference
+# (about 0.5 s per step against 15 ms, docs/rampc.md).
 schema_version: 1
 name: head_on_fault_rampc
 description: Head-on encounter, left azimuth lost at 22 s, contingency RAMPC (chapter 6).
@@ -35,5 +37,5 @@ environment:
   noise:
     distribution: uniform
     bound: [0.0002, 0.0002, 0.00002, 0.00014, 0.0001, 0.00024]
-planner: {type: rampc, horizon: 16, fault_force_N: 2.0}
+planner: {type: rampc, backend: rti, horizon: 16, fault_force_N: 2.0}
 diagnosis: {type: set_membership, phi: 1}

@@ -153,10 +153,11 @@ def _run(args: argparse.Namespace) -> int:
                       run.config, run.diagnoser, progress=progress)
     out.mkdir(parents=True, exist_ok=True)
     summary = summarize(result, scenario_file=str(args.scenario))
-    from seaway.planning.rampc.validation import summary_entry
+    from seaway.planning.rampc.validation import constraint_entry, summary_entry
 
     if (tubes := summary_entry(run.controller, result)) is not None:   # chapter 6
         summary["tube_checks"] = tubes
+    summary["constraint_checks"] = constraint_entry(run.controller, result)
     write_summary(summary, out / "summary.json")
     write_trajectory(result, out / "trajectory.csv")
     written = ["summary.json", "trajectory.csv"]

@@ -14,7 +14,7 @@ from typing import Any
 
 from seaway import __version__
 from seaway.campaign.scoring import score_run, transit_scores
-from seaway.planning.rampc.validation import summary_entry
+from seaway.planning.rampc.validation import constraint_entry, summary_entry
 from seaway.scenarios.loader import build_run, validate_mapping
 from seaway.sim.loop import simulate
 from seaway.sim.records import summarize
@@ -62,6 +62,7 @@ def execute_run(run: dict[str, Any]) -> dict[str, Any]:
         summary = summarize(result, scenario_file=run.get("source"))
         if (tubes := summary_entry(built.controller, result)) is not None:   # chapter 6
             summary["tube_checks"] = tubes
+        summary["constraint_checks"] = constraint_entry(built.controller, result)
         scores, ships = score_run(result, summary, run.get("ship_plans"))
         scores.update(transit_scores(summary, float(built.path.length),
                                      sc.ego.reference_speed, sc.ego.goal_radius))

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from seaway.planning.rampc.design import TubeDesign
+from seaway.planning.rampc.design import DesignSettings, TubeDesign
 from seaway.planning.rampc.linearization import frame_rotation, wrap
 from seaway.planning.rampc.problem import CONTINGENCY, PLAN_TAGS, fault_box
 from seaway.sim.records import RunResult
@@ -89,6 +89,66 @@ def tube_checks(result: RunResult, design: TubeDesign | Mapping[str, TubeDesign]
     return out
 
 
+@dataclass
+class ConstraintCheck:
+    """The untightened constraints of (6.7) on the true closed-loop trajectory."""
+
+    steps: int                      # steps checked (every step with a next state)
+    halfspace_violations: int       # steps where the true next pose left a rule half-space
+    halfspace_max_m: float          # the largest excess (m), 0 when none
+    region_violations: int          # steps where the true velocities left Z (6.5)
+    region_max: float               # the largest excess (m/s or rad/s), 0 when none
+
+    def as_dict(self) -> dict:
+        return {"steps": self.steps, "halfspace_violations": self.halfspace_violations,
+                "halfspace_max_m": round(self.halfspace_max_m, 4),
+                "region_violations": self.region_violations,
+                "region_max": round(self.region_max, 4)}
+
+
+def constraint_checks(result: RunResult, settings: DesignSettings | None = None
+                      ) -> ConstraintCheck:
+    """At every step t: the true pose at t + 1 against the rule half-spaces the planner
+    imposed on its first predicted stage at t ((6.7g) untightened, (3.31): the extras'
+    "halfspaces", the ships' columns without the heading floor), and the true velocities
+    against the velocity bounds of Z (6.5) of ``settings`` (the design's; defaults for a
+    planner without one). Any planner that logs its half-spaces can be checked, so the
+    MPCC planners of the chapter-6 campaign are held to the same constraints. A step
+    counts once however many rows it violates."""
+    s = settings or DesignSettings()
+    n = len(result.t)
+    hs_bad, hs_max = 0, 0.0
+    for k in range(n - 1):
+        ex = result.extras[k] if k < len(result.extras) else {}
+        p = result.x[k + 1, :2]
+        worst = -np.inf
+        for rows in (ex.get("halfspaces") or {}).values():
+            rows = np.asarray(rows, dtype=float)
+            if rows.size:
+                worst = max(worst, float(rows[0, :2] @ p - rows[0, 2]))
+        if worst > 1e-9:
+            hs_bad += 1
+            hs_max = max(hs_max, worst)
+    v = result.x[1:, 3:6]
+    lo = np.array([s.surge[0], -s.sway_max, -s.yaw_rate_max])
+    hi = np.array([s.surge[1], s.sway_max, s.yaw_rate_max])
+    excess = np.maximum(v - hi, lo - v).max(axis=1) if len(v) else np.zeros(0)
+    bad = excess > 1e-9
+    return ConstraintCheck(steps=max(n - 1, 0), halfspace_violations=hs_bad,
+                           halfspace_max_m=hs_max, region_violations=int(bad.sum()),
+                           region_max=float(excess[bad].max()) if bad.any() else 0.0)
+
+
+def constraint_entry(controller: object, result: RunResult) -> dict:
+    """``summary.json``'s "constraint_checks" for any planner (constraint_checks)."""
+    from seaway.planning.rampc.planner import RAMPCPlanner
+
+    settings = None
+    if isinstance(controller, RAMPCPlanner) and controller.built:
+        settings = controller.design.settings
+    return constraint_checks(result, settings).as_dict()
+
+
 def summary_entry(controller: object, result: RunResult) -> dict | None:
     """``summary.json``'s "tube_checks" for a RAMPC run (None for other controllers)."""
     from seaway.planning.rampc.planner import RAMPCPlanner
@@ -98,4 +158,5 @@ def summary_entry(controller: object, result: RunResult) -> dict | None:
     return {plan: c.as_dict() for plan, c in tube_checks(result, controller.designs).items()}
 
 
-__all__ = ["PlanCheck", "tube_checks", "summary_entry"]
+__all__ = ["ConstraintCheck", "PlanCheck", "constraint_checks", "constraint_entry", "tube_checks",
+           "summary_entry"]
