@@ -136,6 +136,8 @@ def table(rows: list[dict]) -> tuple[list[str], dict]:
         tube_viol = 0
         viol_steps = 0
         hs_out = region_out = 0
+        # runs stored before the closed-loop constraint checks existed have no such field
+        unchecked = sum(_num(r.get("constraint_checks.steps")) is None for r in ok)
         for r in ok:
             hs_out += int(_num(r.get("constraint_checks.halfspace_violations")) or 0)
             region_out += int(_num(r.get("constraint_checks.region_violations")) or 0)
@@ -152,7 +154,9 @@ def table(rows: list[dict]) -> tuple[list[str], dict]:
         lines.append(
             f"| ({'abc'[list(PLANNERS).index(name)]}) {name} | {len(rs)} | "
             f"{len(rs) - len(ok)} | {coll} | {_pct(clear, 5)} / {_pct(clear, 50)} | "
-            f"{comp} | {viol_steps} | {hs_out} / {region_out} | {tube} | {_pct(xte, 50)} | "
+            f"{comp} | {viol_steps} | "
+            f"{f'{hs_out} / {region_out}' if not unchecked else f'– ({unchecked} unchecked)'}"
+            f" | {tube} | {_pct(xte, 50)} | "
             f"{goal} | "
             f"{_pct(tgoal, 50)} | {_pct(sm, 50)} / {_pct(sp, 95)} |")
         stats[name] = {"runs": len(rs), "errors": len(rs) - len(ok), "collisions": coll,

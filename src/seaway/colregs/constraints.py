@@ -114,7 +114,8 @@ def ship_halfspaces(p_hat: np.ndarray, corners: np.ndarray, centres: np.ndarray,
     rotated normal, so the half-space never cuts it ((3.30) exactly when the corner
     stays the support point). Should the rotated half-space exclude p_hat (possible
     when the closest point lies on a side), the rotation is halved until p_hat is
-    feasible again; with ||p_hat - rectangle|| >= rho the unrotated one always is.
+    feasible again; with ||p_hat - rectangle|| >= rho + margin the unrotated one always
+    is.
     Where p_hat lies inside the inflated rectangle (no side is defined there), the
     normal of the nearest earlier stage is kept, so the plan is pushed out on the
     side the encounter has already chosen.

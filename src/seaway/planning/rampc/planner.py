@@ -59,9 +59,10 @@ def fps_box(flags: dict) -> tuple[np.ndarray, np.ndarray] | None:
         return None
     lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
     # the feasible set lies in the prior set Theta_0 = {theta in [0, 1]^3: sum theta >= 2}
-    # (6.4), single faults: theta_i >= 2 - sum_{j != i} hi_j. Once a thruster is known to
-    # be faulty the others are known healthy, also those the diagnoser cannot excite
-    # (the bow thruster's box stays [0, 1] while the plans leave it nearly idle)
+    # (6.4), the hull of the single faults: theta_i >= 2 - sum_{j != i} hi_j. Once a
+    # thruster is known to be nearly lost the others are known nearly healthy (hi_l =
+    # 0.02 gives theta_b >= 0.98 while right is healthy), also those the diagnoser cannot
+    # excite (the bow thruster's box stays [0, 1] while the plans leave it nearly idle)
     floor = 2.0 - (hi.sum() - hi)
     if np.all(np.maximum(lo, floor) <= hi):        # empty: a multiple fault, keep the box
         lo = np.maximum(lo, floor)
@@ -148,8 +149,12 @@ class RAMPCPlanner(MPCCPlanner):
 
     def _rotation_margin(self) -> np.ndarray:
         """eps_o delta_k of (6.38) per stage, the largest over the plans, from the previous
-        tubes shifted by one step (the nominal tube guess at the first step): the rule
-        half-spaces then rotate no further than keeps the shifted plan feasible."""
+        tubes shifted by one step (dk = dt, checked by the loader; the nominal tube guess
+        at the first step, the last usable tubes after a failed solve): the rule
+        half-spaces then rotate no further than keeps the shifted primary plan feasible
+        for every plan's tightening (all plans share the half-spaces and the first
+        stages). The primary's margin alone would rotate further after a fault, when the
+        contingency tubes are the larger; not measured."""
         N = self.prob.N
         out = np.zeros(N + 1)
         for plan, d in self.designs.items():

@@ -64,8 +64,11 @@ BIG = 1e8                            # HPIPM's "infinity"
 F_BOX = 100.0                        # loose box on the forces (the polytope rows bind)
 T_REG = 1e-6                         # curvature on t (keeps R definite)
 HPIPM = {"mode": "speed_abs", "iter_max": 60, "tol": 1e-5, "reg": 1e-9}
-#: a warm solve keeps a row whose slack at the current iterate is below this (N for the
-#: force and force-norm rows, m/s and rad/s for the velocity rows); half-spaces always
+#: a warm solve keeps a row whose slack at the current iterate is below this; half-spaces
+#: always. The force and velocity rows of Z are scaled to range 1 over Z (design.py), so
+#: 1.0 keeps every one of them (inside Z a row pair's two slacks sum to at most 1); only
+#: the force-norm rows (in N) are screened. Screening the velocity rows at 0.1 of their
+#: range missed rows at most steps after a fault (a second QP each; docs/rampc.md)
 MARGINS = {"force": 1.0, "norm": 0.5, "velocity": 1.0}
 SCREEN_ROUNDS = 4                    # QP solves per SQP iteration at most (rows added)
 #: exact L1 penalty (and a small quadratic one) of the relaxed QP, per unit of violation
