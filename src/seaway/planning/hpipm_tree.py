@@ -36,6 +36,10 @@ def _library() -> ctypes.CDLL | None:
     lib.seaway_tree_free.argtypes = [ctypes.c_void_p]
     lib.seaway_tree_node.restype = ctypes.c_int
     lib.seaway_tree_node.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_int]
+    lib.seaway_tree_set_soft.argtypes = [ctypes.c_void_p, ctypes.c_int, ctypes.c_double,
+                                         ctypes.c_double]
+    lib.seaway_tree_branch_slack.restype = ctypes.c_double
+    lib.seaway_tree_branch_slack.argtypes = [ctypes.c_void_p, ctypes.c_int]
     lib.seaway_tree_solve.restype = ctypes.c_int
     lib.seaway_tree_solve.argtypes = [ctypes.c_void_p] + [_DP] * 33 + [_IP, _DP]
     return lib
@@ -97,6 +101,14 @@ class TreeQP:
         if h:
             self.lib.seaway_tree_free(h)
             self._h = None
+
+    def set_soft(self, branch: int, l1: float, l2: float) -> None:
+        """The slack weights of one branch (a soft QP only; others keep soft_l1/_l2)."""
+        self.lib.seaway_tree_set_soft(self._h, branch, l1, l2)
+
+    def branch_slack(self, branch: int) -> float:
+        """The largest slack of one branch's nodes at the last solution."""
+        return float(self.lib.seaway_tree_branch_slack(self._h, branch))
 
     def node(self, branch: int, stage: int) -> int:
         """HPIPM's index of the node of ``branch`` at ``stage`` (1..N)."""

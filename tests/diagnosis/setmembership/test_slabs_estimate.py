@@ -158,3 +158,22 @@ def test_regularizing_to_the_previous_estimate_holds_the_unexcited_directions():
     # no bias at the fixed point: from the least-squares solution it does not move
     again, _ = estimate(gram, gram @ ls, box.A, box.b, np.full(3, 0.5), ls, 10.0, 0.5)
     assert np.allclose(again, ls, atol=1e-6)
+
+
+def test_estimate_falls_back_to_clarabel_when_the_active_set_method_fails(monkeypatch):
+    import seaway.diagnosis.setmembership.estimate as est_mod
+
+    def no_convergence(*a, **k):
+        raise RuntimeError("active-set QP did not converge")
+
+    box = Polytope.box(np.zeros(3), np.ones(3))
+    gram, moment = np.eye(3), np.array([2.0, 0.3, -1.0])     # unconstrained: (2, 0.3, -1)
+    want, _ = estimate(gram, moment, box.A, box.b, np.full(3, 0.5), np.full(3, 0.5),
+                       0.0, 0.0)
+    monkeypatch.setattr(est_mod, "solve_qp", no_convergence)
+    active = [0, 1]
+    got, _ = est_mod.estimate(gram, moment, box.A, box.b, np.full(3, 0.5), np.full(3, 0.5),
+                        0.0, 0.0, active=active)
+    np.testing.assert_allclose(got, want, atol=1e-6)
+    np.testing.assert_allclose(got, [1.0, 0.3, 0.0], atol=1e-6)   # clipped to the box
+    assert active == []

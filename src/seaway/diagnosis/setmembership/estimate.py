@@ -236,5 +236,29 @@ def estimate(gram: np.ndarray, moment: np.ndarray, A: np.ndarray, b: np.ndarray,
     ridge = 1e-9 * max(np.trace(P), 1e-12)
     P = P + ridge * np.eye(p)
     q = -2.0 * (moment + Lam @ theta_tilde + ridge * theta_tilde)
-    theta, _ = solve_qp(P, q, A, b, centroid, active=active)
+    try:
+        theta, _ = solve_qp(P, q, A, b, centroid, active=active)
+    except RuntimeError:
+        # the active-set method cycled (seen once in 324 campaign runs, a six-ship run
+        # whose set was nearly degenerate): the same convex QP with Clarabel
+        theta = _solve_qp_clarabel(P, q, A, b, centroid)
+        if active is not None:
+            active[:] = []
     return theta, sigma
+
+
+def _solve_qp_clarabel(P: np.ndarray, q: np.ndarray, A: np.ndarray, b: np.ndarray,
+                       x0: np.ndarray) -> np.ndarray:
+    """min x'Px + q'x s.t. Ax <= b with CVXPY and Clarabel; x0 when that fails too."""
+    import cvxpy as cp
+
+    x = cp.Variable(len(q))
+    Ps = 0.5 * (P + P.T)
+    prob = cp.Problem(cp.Minimize(cp.quad_form(x, cp.psd_wrap(Ps)) + q @ x), [A @ x <= b])
+    try:
+        prob.solve(solver=cp.CLARABEL)
+    except cp.error.SolverError:
+        return np.array(x0, dtype=float)
+    if x.value is None or prob.status not in ("optimal", "optimal_inaccurate"):
+        return np.array(x0, dtype=float)
+    return np.asarray(x.value, dtype=float)

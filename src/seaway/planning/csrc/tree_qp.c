@@ -129,8 +129,38 @@ void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const
     int nz = ng * (nu > nx ? nu : nx) + ng0 * nx0 + 1;
     s->zeros = calloc(nz, sizeof(double));
     int big = nx * nu > ng * nu ? nx * nu : ng * nu;
-    s->buf = calloc((big > nu * nu ? big : nu * nu) + 1, sizeof(double));
+    if (big < nu * nu) big = nu * nu;
+    if (big < ng + nbx) big = ng + nbx;          /* the slacks of a node (get_su) */
+    s->buf = calloc(big + 1, sizeof(double));
     return s;
+}
+
+/* The slack weights of one branch's nodes (a soft QP only): l1 per unit of violation and
+ * l2 / 2 per unit squared, in place of the soft_l1 and soft_l2 of seaway_tree_create. */
+void seaway_tree_set_soft(void *h, int b, double l1, double l2) {
+    seaway_tree *s = h;
+    if (!s->soft) return;
+    int ns = s->ng + s->nbx;
+    double *Z = calloc(ns, sizeof(double)), *z = calloc(ns, sizeof(double));
+    for (int i = 0; i < ns; ++i) { Z[i] = l2; z[i] = l1; }
+    for (int k = 1; k <= s->N; ++k) {
+        int n = s->node[b * s->N + k - 1];
+        d_tree_ocp_qp_set_Zl(n, Z, &s->qp); d_tree_ocp_qp_set_Zu(n, Z, &s->qp);
+        d_tree_ocp_qp_set_zl(n, z, &s->qp); d_tree_ocp_qp_set_zu(n, z, &s->qp);
+    }
+    free(Z); free(z);
+}
+
+/* The largest slack of one branch's nodes at the last solution (0 for a hard QP). */
+double seaway_tree_branch_slack(void *h, int b) {
+    seaway_tree *s = h;
+    double m = 0.0;
+    if (!s->soft) return m;
+    for (int k = 1; k <= s->N; ++k) {
+        d_tree_ocp_qp_sol_get_su(s->node[b * s->N + k - 1], &s->sol, s->buf);
+        for (int j = 0; j < s->ng + s->nbx; ++j) if (s->buf[j] > m) m = s->buf[j];
+    }
+    return m;
 }
 
 void seaway_tree_free(void *h) {

@@ -73,6 +73,13 @@ MARGINS = {"force": 1.0, "norm": 0.5, "velocity": 1.0}
 SCREEN_ROUNDS = 4                    # QP solves per SQP iteration at most (rows added)
 #: exact L1 penalty (and a small quadratic one) of the relaxed QP, per unit of violation
 RELAX_L1, RELAX_L2 = 3e3, 300.0
+#: the contingency plans' share of it: when (6.7) has no solution, the primary plan (the
+#: current estimate) decides the shared first input, and a contingency plan that cannot
+#: keep its constraints gives way. At the full weight their violation chose the first
+#: input: in the six-ship run a contingency plan for a lost azimuth that could not stay
+#: ahead of the ship just overtaken turned the ASV to port and slowed it until that
+#: ship ran into it (docs/rampc.md)
+CONTINGENCY_RELAX = 0.3
 #: a warm start whose velocities leave the design's box by more than this factor (or whose
 #: forces leave their bounds) is not linearized at: the RK4 step's Jacobians blow up there
 SANE_FACTOR = 3.0
@@ -94,6 +101,7 @@ class RAMPCRTIBackend:
         self.resets = 0               # plans re-initialized from an insane warm start
         self._ipopt = None
         self.relaxed = False          # the last solve needed the relaxed QP
+        self.primary_slack = 0.0      # the primary plan's largest slack in it
         self.max_slack = 0.0
         self.first_iterations, self.first_tol = first_iterations, first_tol
         self.iterations, self.step_tol = iterations, step_tol
@@ -136,11 +144,15 @@ class RAMPCRTIBackend:
 
     def _tree(self, ng: int, soft: bool = False) -> TreeQP:
         if (ng, soft) not in self._qps:
-            self._qps[(ng, soft)] = TreeQP(
+            qp = TreeQP(
                 len(PLANS), self.N, NZ, NUN, self.ng0, NXN, self.nu, ng, [ID],
                 mode=HPIPM["mode"], iter_max=HPIPM["iter_max"] + (40 if soft else 0),
                 tol=HPIPM["tol"], reg=HPIPM["reg"], soft_l1=RELAX_L1 if soft else 0.0,
                 soft_l2=RELAX_L2 if soft else 0.0)
+            if soft:
+                for b in range(1, len(PLANS)):
+                    qp.set_soft(b, CONTINGENCY_RELAX * RELAX_L1, CONTINGENCY_RELAX * RELAX_L2)
+            self._qps[(ng, soft)] = qp
         return self._qps[(ng, soft)]
 
     # -- the parts of the QP that do not change ------------------------------------------
@@ -352,6 +364,7 @@ class RAMPCRTIBackend:
                 self.qp_solves += 1
                 if status == 0:
                     self.max_slack = max(self.max_slack, qp.max_slack)
+                    self.primary_slack = max(self.primary_slack, qp.branch_slack(0))
             self.qp = qp
             if status != 0:
                 raise RuntimeError(f"HPIPM returned status {status}")
@@ -478,7 +491,11 @@ class RAMPCRTIBackend:
         status, done, sol = SolveStatus.FAILED, 0, None
         self.max_slack = 0.0
         Z, F = self._sane(Z, F, z0, boxes)
-        self._relaxing = self.relaxed
+        # skip the hard QP only while the primary plan itself needed slack: a relaxation of
+        # the contingency plans alone, cheaper per unit (CONTINGENCY_RELAX), can persist
+        # in the relaxed QP after the hard problem has become feasible again
+        self._relaxing = self.relaxed and self.primary_slack > 1e-6
+        self.primary_slack = 0.0
         for it in range(iters):
             # a later iteration of a warm solve that finds the hard QP infeasible stops
             # there (keeping its last iterate) rather than relaxing
