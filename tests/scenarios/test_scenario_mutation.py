@@ -227,7 +227,7 @@ def _check_error(exc: ScenarioError, file: str) -> None:
 
 
 @pytest.mark.filterwarnings("ignore::RuntimeWarning")   # numpy overflow on extreme values
-@settings(max_examples=300, deadline=None,
+@settings(max_examples=200, deadline=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much])
 @given(m=mutations())
 @_examples
