@@ -2,10 +2,8 @@ import pytest
 
 from seaway.planning.rampc import design as tube
 
-#: a coarse design for the tests (the shipped one has 40 grid points and 2000 checks)
-SMALL = tube.DesignSettings(grid_points=6, validation_points=300, lipschitz_samples=300,
-                            rho_candidates=(0.97, 0.99), cutting_rounds=3)
-#: a fiftieth of the chapter-5 bounds and P shaped for losing 2 N of one force component:
+#: the tests' coarse design (the shipped one has 40 grid points and 2000 checks): a
+#: fiftieth of the chapter-5 bounds and P shaped for losing 2 N of one force component,
 #: small enough for the online problem at a short horizon
 SMALL_QUIET = tube.DesignSettings(
     grid_points=6, validation_points=300, lipschitz_samples=300,
@@ -15,13 +13,15 @@ SMALL_QUIET = tube.DesignSettings(
 
 
 @pytest.fixture(scope="session")
-def design(model):
-    return tube.design_tube(model, SMALL)
+def quiet_design(model):
+    return tube.design_tube(model, SMALL_QUIET)
 
 
 @pytest.fixture(scope="session")
-def quiet_design(model):
-    return tube.design_tube(model, SMALL_QUIET)
+def design(quiet_design):
+    """The primary design the design tests check (each design takes half a minute, so
+    the tests share one)."""
+    return quiet_design
 
 
 @pytest.fixture(scope="session")

@@ -38,25 +38,48 @@ def test_rampc_needs_a_state_disturbance_and_dk_equal_dt():
 
 @pytest.fixture(scope="module")
 def design_cache(tmp_path_factory):
-    """One design cache for both backends (the designs take most of the time)."""
+    """A design cache for both backends."""
     return tmp_path_factory.mktemp("rampc_cache")
 
 
+def _seed_cache(model, settings, designs):
+    """Store the session's small designs (conftest SMALL_QUIET: the same bounds and fault
+    force as this scenario, a coarser grid) under the keys this scenario's settings give,
+    so the run loads them instead of spending minutes on four designs of its own (the
+    computation and the cache round trip are tested in test_design.py)."""
+    import json
+
+    from seaway.planning.rampc.design import design_path, fault_settings
+
+    keys = {"primary": settings} | {name: fault_settings(settings, i)
+                                    for i, name in enumerate(("left", "right", "bow"))}
+    for name, s in keys.items():
+        path = design_path(model, s)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(designs[name].to_json()))
+
+
 @pytest.mark.parametrize("backend", ["ipopt", "rti"])
-def test_rampc_scenario_runs_a_few_steps(design_cache, tmp_path, monkeypatch, backend):
+def test_rampc_scenario_runs_a_few_steps(design_cache, tmp_path, monkeypatch, backend, model,
+                                         quiet_designs):
     monkeypatch.setenv("SEAWAY_CACHE", str(design_cache))
     doc = _doc(horizon=4, design_grid_points=2, max_wall_time_s=20.0, backend=backend)
     doc["duration"] = 0.5
     sc = validate_mapping(doc, "x.yaml")
-    before = set((design_cache / "rampc").glob("*"))
     r = build_run(sc)
     from seaway.planning.rampc.planner import RAMPCPlanner
 
     assert isinstance(r.controller, RAMPCPlanner)
+    source = r.controller._design_source           # load_designs(model, settings, ...)
+    settings = source.args[1]
+    assert (settings.grid_points, settings.fault_force_N) == (2, 2.0)
+    assert settings.disturbance == tuple(BOUND) and settings.noise == tuple(NOISE)
+    _seed_cache(model, settings, quiet_designs)
     # the design waits for the first step
-    assert set((design_cache / "rampc").glob("*")) == before
+    assert not r.controller.built
     res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, r.controller, r.config, None)
-    assert list((design_cache / "rampc").glob("design-*.json"))    # the design was cached
+    for name, d in quiet_designs.items():                      # read from the cache
+        np.testing.assert_array_equal(r.controller.designs[name].P, d.P)
     assert r.controller.backend.name == backend
     assert len(res.t) >= 2 and not res.collisions
     assert set(res.status) == {"ok"}, res.status
