@@ -30,7 +30,7 @@ def _library() -> ctypes.CDLL | None:
     if lib is None:
         return None
     lib.seaway_tree_create.restype = ctypes.c_void_p
-    lib.seaway_tree_create.argtypes = ([ctypes.c_int] * 6 + [_IP] + [ctypes.c_int] * 2
+    lib.seaway_tree_create.argtypes = ([ctypes.c_int] * 6 + [_IP, _IP, ctypes.c_int]
                                        + [_IP, ctypes.c_int, ctypes.c_int]
                                        + [ctypes.c_double] * 4)
     lib.seaway_tree_free.argtypes = [ctypes.c_void_p]
@@ -64,15 +64,18 @@ class TreeQP:
     Root: ``nx0`` states fixed to ``x0``, ``nu0`` boxed inputs, ``ng0`` general constraints
     ``lg0 <= D0 u0 <= ug0``. Branch nodes (stages 1..N): ``nx`` states, of which those in
     ``idxbx`` are boxed, ``nu`` boxed inputs (one number, or one per branch; none at
-    stage N), ``ng`` general constraints ``lg <= C x + D u <= ug``; edges
+    stage N), ``ng`` general constraints ``lg <= C x + D u <= ug`` (one number, or one
+    per branch: HPIPM's cost per node grows with its rows); edges
     x_child = A x + B u + b. Every matrix is given as a dense array of its natural shape
-    (rows, cols), the input dimensions padded to max(nu) (the leading entries count);
+    (rows, cols), the input and row dimensions padded to max(nu) and max(ng) (the
+    leading entries count);
     the wrapper passes it column-major. ``soft_l1 > 0`` softens the general constraints of
     every node but the root with an exact L1 penalty (plus ``soft_l2`` / 2 s^2): the hard
     solution when there is one, the least violation otherwise (``max_slack``)."""
 
     def __init__(self, md: int, N: int, nx0: int, nu0: int, ng0: int, nx: int,
-                 nu: int | Sequence[int], ng: int, idxbx: Sequence[int], mode: str = "speed",
+                 nu: int | Sequence[int], ng: int | Sequence[int], idxbx: Sequence[int],
+                 mode: str = "speed",
                  iter_max: int = 50, tol: float = 1e-6, reg: float = 0.0,
                  soft_l1: float = 0.0, soft_l2: float = 0.0) -> None:
         lib = library()
@@ -82,12 +85,16 @@ class TreeQP:
         self.md, self.N, self.nx0, self.nu0, self.ng0 = md, N, nx0, nu0, ng0
         nub = [int(nu)] * md if np.isscalar(nu) else [int(v) for v in nu]
         nu = max(nub)
-        self.nx, self.nu, self.nub, self.ng = nx, nu, nub, ng
+        ngb = [int(ng)] * md if np.isscalar(ng) else [int(v) for v in ng]
+        if len(nub) != md or len(ngb) != md:
+            raise ValueError(f"TreeQP: nu and ng need one entry per branch ({md})")
+        ng = max(ngb)
+        self.nx, self.nu, self.nub, self.ng, self.ngb = nx, nu, nub, ng, ngb
         idx = (ctypes.c_int * max(len(idxbx), 1))(*idxbx)
         self.nbx = len(idxbx)
         self._h = lib.seaway_tree_create(md, N, nx0, nu0, ng0, nx, (ctypes.c_int * md)(*nub),
-                                         ng, self.nbx, idx, MODES[mode], iter_max, tol, reg,
-                                         soft_l1, soft_l2)
+                                         (ctypes.c_int * md)(*ngb), self.nbx, idx, MODES[mode],
+                                         iter_max, tol, reg, soft_l1, soft_l2)
         self.u0 = np.zeros(nu0)
         self.x = np.zeros((md, N, nx))
         self.u = np.zeros((md, N, nu))

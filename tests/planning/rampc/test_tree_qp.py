@@ -91,6 +91,29 @@ def test_tree_qp_matches_cvxpy():
             np.testing.assert_allclose(qp.u[b, k, :NUB[b]], U[b][k].value, atol=1e-5)
 
 
+def test_rows_per_branch_use_the_leading_rows_only():
+    """A branch with fewer rows ignores the data's padded rows below them: the solution is
+    the reference's with those rows removed, and differs from keeping them."""
+    d = _data(np.random.default_rng(0))
+    d["ug"][1, :, 1] = -3.0                    # branch 1's second row: binding if read
+    full = TreeQP(MD, N, NX0, NU0, NG0, NX, NUB, NG, [2], mode="robust", iter_max=100,
+                  tol=1e-10)
+    full.solve(**d)
+    fewer = TreeQP(MD, N, NX0, NU0, NG0, NX, NUB, (NG, NG - 1, NG), [2], mode="robust",
+                   iter_max=100, tol=1e-10)
+    fewer.solve(**d)
+    ref = {**d, "ug": d["ug"].copy()}
+    ref["ug"][1, :, 1] = 1e8
+    u0, X, U = _reference(ref)
+    assert np.abs(fewer.u0 - u0).max() < 1e-5
+    for b in range(MD):
+        for k in range(N):
+            np.testing.assert_allclose(fewer.x[b, k], X[b][k].value, atol=1e-5)
+    assert np.abs(full.x[1] - fewer.x[1]).max() > 1e-3
+    with pytest.raises(ValueError, match="one entry per branch"):
+        TreeQP(MD, N, NX0, NU0, NG0, NX, NUB, (NG, NG), [2])
+
+
 def test_tree_nodes_are_breadth_first():
     qp = TreeQP(MD, N, NX0, NU0, NG0, NX, NUB, NG, [2])
     assert [qp.node(b, k) for k in range(1, N + 1) for b in range(MD)] == list(

@@ -5,10 +5,10 @@
  * each stage k = 1..N. The root has nx0 states, all fixed by box bounds, nu0 inputs,
  * all boxed, and ng0 general constraints on its inputs (lg <= D u <= ug). Every other
  * node has nx states, of which the nbx listed in idxbx are boxed, nub[b] inputs (none
- * at the leaves, k = N), all boxed, and ng general constraints lg <= C x + D u <= ug
- * (C only at the leaves). Input arrays are padded to nu = max_b nub[b]: each matrix is
- * stored column-major with its full padded row count, and the leading nub[b] rows and
- * columns are used. The edge into a node carries x = A x_dad + B u_dad + b. Cost per node
+ * at the leaves, k = N), all boxed, and ngb[b] general constraints lg <= C x + D u <= ug
+ * (C only at the leaves). Input and row arrays are padded to nu = max_b nub[b] and
+ * ng = max_b ngb[b]: each matrix is stored column-major with its full padded row count,
+ * and the leading nub[b] inputs and ngb[b] rows are used. The edge into a node carries x = A x_dad + B u_dad + b. Cost per node
  * 1/2 [u;x]' [R S; S' Q] [u;x] + r'u + q'x. Matrices are column-major. Compiled with
  * the HPIPM and BLASFEO inside the CasADi wheel; the structure is fixed at creation and
  * a solve only copies numbers. With soft_l1 > 0 the general constraints of every node but
@@ -29,6 +29,7 @@
 
 typedef struct {
     int md, N, nx0, nu0, ng0, nx, nu, ng, nbx, Nn, soft;
+    int *ngb;                  /* general constraints per branch node (ng: the largest) */
     int *nub;             /* inputs of each branch's nodes (nu: the padded size) */
     double *buf;          /* scratch for the unpadded matrices */
     int *node;            /* node[b * N + k - 1]: the node of branch b at stage k */
@@ -45,12 +46,16 @@ typedef struct {
 } seaway_tree;
 
 void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const int *nub,
-                         int ng, int nbx, const int *idxbx, int mode, int iter_max,
+                         const int *ngb, int nbx, const int *idxbx, int mode, int iter_max,
                          double tol, double reg, double soft_l1, double soft_l2) {
     seaway_tree *s = calloc(1, sizeof(seaway_tree));
-    int nu = 0;
+    int nu = 0, ng = 0;
     s->nub = calloc(md, sizeof(int));
-    for (int b = 0; b < md; ++b) { s->nub[b] = nub[b]; if (nub[b] > nu) nu = nub[b]; }
+    s->ngb = calloc(md, sizeof(int));
+    for (int b = 0; b < md; ++b) {
+        s->nub[b] = nub[b]; if (nub[b] > nu) nu = nub[b];
+        s->ngb[b] = ngb[b]; if (ngb[b] > ng) ng = ngb[b];
+    }
     s->md = md; s->N = N; s->nx0 = nx0; s->nu0 = nu0; s->ng0 = ng0;
     s->nx = nx; s->nu = nu; s->ng = ng; s->nbx = nbx;
     s->soft = soft_l1 > 0 && ng > 0;
@@ -76,7 +81,8 @@ void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const
         for (int k = 1; k <= N; ++k) {
             int n = s->node[b * N + k - 1], leaf = k == N;
             nxv[n] = nx; nuv[n] = leaf ? 0 : nub[b]; nbxv[n] = nbx;
-            nbuv[n] = leaf ? 0 : nub[b]; ngv[n] = ng; nsv[n] = s->soft ? ng + nbx : 0;
+            nbuv[n] = leaf ? 0 : nub[b]; ngv[n] = ngb[b];
+            nsv[n] = s->soft ? ngb[b] + nbx : 0;
         }
     s->mem_dim = malloc(d_tree_ocp_qp_dim_memsize(Nn));
     d_tree_ocp_qp_dim_create(Nn, &s->dim, s->mem_dim);
@@ -99,7 +105,7 @@ void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const
     d_tree_ocp_qp_ipm_ws_create(&s->dim, &s->arg, &s->ws, s->mem_ws);
     if (s->soft) {       /* slacks soften the state boxes (indices nbu..nb-1) and every
                             general constraint (index nb + i) */
-        int ns = ng + nbx;
+        int ns = ng + nbx;         /* the largest; branch b has ngb[b] + nbx */
         int *idxs = calloc(ns, sizeof(int));
         double *Z = calloc(ns, sizeof(double)), *z = calloc(ns, sizeof(double));
         double *zero = calloc(ns, sizeof(double));
@@ -107,7 +113,7 @@ void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const
             for (int k = 1; k <= N; ++k) {
                 int n = s->node[b * N + k - 1];
                 int nbu_ = k == N ? 0 : nub[b], nb = nbx + nbu_;
-                for (int i = 0; i < ns; ++i) {
+                for (int i = 0; i < ngb[b] + nbx; ++i) {
                     idxs[i] = i < nbx ? nbu_ + i : nb + i - nbx;
                     Z[i] = soft_l2; z[i] = soft_l1;
                 }
@@ -129,6 +135,7 @@ void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const
     int nz = ng * (nu > nx ? nu : nx) + ng0 * nx0 + 1;
     s->zeros = calloc(nz, sizeof(double));
     int big = nx * nu > ng * nu ? nx * nu : ng * nu;
+    if (big < ng * nx) big = ng * nx;
     if (big < nu * nu) big = nu * nu;
     if (big < ng + nbx) big = ng + nbx;          /* the slacks of a node (get_su) */
     s->buf = calloc(big + 1, sizeof(double));
@@ -140,7 +147,7 @@ void *seaway_tree_create(int md, int N, int nx0, int nu0, int ng0, int nx, const
 void seaway_tree_set_soft(void *h, int b, double l1, double l2) {
     seaway_tree *s = h;
     if (!s->soft) return;
-    int ns = s->ng + s->nbx;
+    int ns = s->ngb[b] + s->nbx;
     double *Z = calloc(ns, sizeof(double)), *z = calloc(ns, sizeof(double));
     for (int i = 0; i < ns; ++i) { Z[i] = l2; z[i] = l1; }
     for (int k = 1; k <= s->N; ++k) {
@@ -158,7 +165,7 @@ double seaway_tree_branch_slack(void *h, int b) {
     if (!s->soft) return m;
     for (int k = 1; k <= s->N; ++k) {
         d_tree_ocp_qp_sol_get_su(s->node[b * s->N + k - 1], &s->sol, s->buf);
-        for (int j = 0; j < s->ng + s->nbx; ++j) if (s->buf[j] > m) m = s->buf[j];
+        for (int j = 0; j < s->ngb[b] + s->nbx; ++j) if (s->buf[j] > m) m = s->buf[j];
     }
     return m;
 }
@@ -168,7 +175,7 @@ void seaway_tree_free(void *h) {
     if (!s) return;
     free(s->mem_st); free(s->mem_dim); free(s->mem_qp); free(s->mem_sol); free(s->mem_arg);
     free(s->mem_ws); free(s->node); free(s->idxbx); free(s->idxbu); free(s->idxbx0);
-    free(s->zeros); free(s->nub); free(s->buf);
+    free(s->zeros); free(s->nub); free(s->ngb); free(s->buf);
     free(s);
 }
 
@@ -226,7 +233,7 @@ int seaway_tree_solve(void *h, double *Q0, double *S0, double *R0, double *q0, d
         d_tree_ocp_qp_set_A(n1 - 1, A0 + bb * nx * nx0, qp);
         d_tree_ocp_qp_set_B(n1 - 1, B0 + bb * nx * nu0, qp);
         d_tree_ocp_qp_set_b(n1 - 1, b0 + bb * nx, qp);
-        int nb_ = s->nub[bb];
+        int nb_ = s->nub[bb], ng_ = s->ngb[bb];
         for (int k = 1; k <= N; ++k) {
             int i = bb * N + k - 1, n = s->node[i], leaf = k == N;
             d_tree_ocp_qp_set_Q(n, Q + i * nx * nx, qp);
@@ -236,20 +243,20 @@ int seaway_tree_solve(void *h, double *Q0, double *S0, double *R0, double *q0, d
                 d_tree_ocp_qp_set_lbx(n, lbx + i * nbx, qp);
                 d_tree_ocp_qp_set_ubx(n, ubx + i * nbx, qp);
             }
-            if (ng > 0) {
-                d_tree_ocp_qp_set_C(n, C + i * ng * nx, qp);
+            if (ng_ > 0) {      /* C (ng x nx, ld ng): the leading ngb[b] rows */
+                d_tree_ocp_qp_set_C(n, sub(s, C + i * ng * nx, ng, ng_, nx), qp);
                 d_tree_ocp_qp_set_lg(n, lg + i * ng, qp);
                 d_tree_ocp_qp_set_ug(n, ug + i * ng, qp);
             }
             if (!leaf) {
-                /* S (nu x nx, ld nu), R (nu x nu), D (ng x nu: all rows, nub[b] cols) */
+                /* S (nu x nx, ld nu), R (nu x nu), D (ng x nu: ngb[b] rows, nub[b] cols) */
                 d_tree_ocp_qp_set_S(n, sub(s, S + i * nu * nx, nu, nb_, nx), qp);
                 d_tree_ocp_qp_set_R(n, sub(s, R + i * nu * nu, nu, nb_, nb_), qp);
                 d_tree_ocp_qp_set_r(n, r + i * nu, qp);
                 d_tree_ocp_qp_set_idxbu(n, s->idxbu, qp);
                 d_tree_ocp_qp_set_lbu(n, lbu + i * nu, qp);
                 d_tree_ocp_qp_set_ubu(n, ubu + i * nu, qp);
-                if (ng > 0) d_tree_ocp_qp_set_D(n, D + i * ng * nu, qp);
+                if (ng_ > 0) d_tree_ocp_qp_set_D(n, sub(s, D + i * ng * nu, ng, ng_, nb_), qp);
                 int e = bb * (N - 1) + k - 1;        /* the edge from stage k to k + 1 */
                 int nk = s->node[i + 1];
                 d_tree_ocp_qp_set_A(nk - 1, A + e * nx * nx, qp);
@@ -272,7 +279,7 @@ int seaway_tree_solve(void *h, double *Q0, double *S0, double *R0, double *q0, d
     if (s->soft) {
         for (int i = 0; i < md * N; ++i) {
             d_tree_ocp_qp_sol_get_su(s->node[i], &s->sol, s->buf);
-            for (int j = 0; j < ng + nbx; ++j)
+            for (int j = 0; j < s->ngb[i / N] + nbx; ++j)
                 if (s->buf[j] > *max_slack) *max_slack = s->buf[j];
         }
     }

@@ -138,14 +138,18 @@ class RAMPCRTIBackend:
         self._g = ca.Function("rampc_rti_g", [prob.w, prob.p], [prob.g])
         self._cost = ca.Function("rampc_rti_cost_total", [prob.w, prob.p], [prob.cost])
         self._constant_rows()
-        self._qps: dict[tuple[int, bool], TreeQP] = {}
+        self._qps: dict[tuple[tuple[int, int], bool], TreeQP] = {}
         self.qp: TreeQP | None = None
         self.qp_solves = 0
 
-    def _tree(self, ng: int, soft: bool = False) -> TreeQP:
+    def _tree(self, ng: tuple[int, int], soft: bool = False) -> TreeQP:
+        """The QP workspace with ng[0] rows per primary node and ng[1] per contingency
+        node (HPIPM's cost per node grows with its rows; the contingency nodes have no
+        force-norm rows)."""
         if (ng, soft) not in self._qps:
+            ngb = [ng[0]] + [ng[1]] * (len(PLANS) - 1)
             qp = TreeQP(
-                len(PLANS), self.N, NZ, NUN, self.ng0, NXN, self.nu, ng, [ID],
+                len(PLANS), self.N, NZ, NUN, self.ng0, NXN, self.nu, ngb, [ID],
                 mode=HPIPM["mode"], iter_max=HPIPM["iter_max"] + (40 if soft else 0),
                 tol=HPIPM["tol"], reg=HPIPM["reg"], soft_l1=RELAX_L1 if soft else 0.0,
                 soft_l2=RELAX_L2 if soft else 0.0)
@@ -188,6 +192,14 @@ class RAMPCRTIBackend:
             C[b, :N - 1, sl, ID] = d.eps_s[fr]
             ug[b, :N - 1, sl] = d.l_s[fr]
             valid[b, :N - 1, sl] = True
+            if b:
+                # the idle thruster's own polygon rows: its forces are fixed at zero after
+                # the first input and its rows untightened (K leaves it idle), so they
+                # hold as 0 <= l_s and only cost HPIPM time
+                own = np.asarray(FORCE_THRUSTER) == b - 1
+                idle = ~np.any(Lf[:, ~own] != 0.0, axis=1)
+                assert np.all(d.l_s[fr][idle] >= 0.0)
+                valid[b, :N - 1, np.flatnonzero(idle)] = False
             if b == 0:                                # the primary's force norms
                 sl = self._rows["norm"]
                 D[b, :N - 1, sl, :NF] = prob.norm_f
@@ -337,9 +349,12 @@ class RAMPCRTIBackend:
             sel = valid & (self._slack(C, D, ug, X, U) < self._margin)
         root, node_costs = costs
         for _ in range(SCREEN_ROUNDS):
-            count = int(sel.sum(axis=2).max())
-            # a slot of QP sizes (one workspace each), never more rows than there are
-            ng = min(next((s for s in _SLOTS if s >= count), count), C.shape[2])
+            count = sel.sum(axis=2).max(axis=1)
+            # a slot of QP sizes per kind of branch (one workspace each), never more rows
+            # than there are
+            ngs = tuple(min(next((s for s in _SLOTS if s >= c), c), C.shape[2])
+                        for c in (int(count[0]), int(count[1:].max())))
+            ng = max(ngs)
             order = np.argsort(~sel, axis=2, kind="stable")[:, :, :ng]
             keep = np.take_along_axis(sel, order, axis=2)
             Cq = np.take_along_axis(C, order[..., None], axis=2) * keep[..., None]
@@ -353,13 +368,13 @@ class RAMPCRTIBackend:
             # while the hard problem stays infeasible, go straight to the relaxed QP
             status = -1
             if not (self.relax and self._relaxing):
-                qp = self._tree(ng)
+                qp = self._tree(ngs)
                 status = qp.solve(**data)
                 self.qp_solves += 1
             if status != 0 and self.relax and self._allow_relax:
                 # no hard solution: the least-violation plan (exact L1 penalty) of the rows
                 # after the first input (that one stays in the tightened force polytope)
-                qp = self._tree(ng, soft=True)
+                qp = self._tree(ngs, soft=True)
                 status = qp.solve(**data)
                 self.qp_solves += 1
                 if status == 0:
