@@ -89,6 +89,7 @@ class StepData:
     q_u: float
     ref: np.ndarray               # (4, N + 1) path reference
     shift: int                    # whole stages per control period (0 if not whole)
+    apparent: dict[str, bool] = field(default_factory=dict)     # Rule 8.b per ship
 
 
 def _column_name(ships: tuple, hs: Halfspaces, c: int) -> str:
@@ -192,8 +193,8 @@ class MPCCPlanner:
         pts = self.path.points(sc)
         return np.vstack([pts[:, 0], pts[:, 1], self.path.tangent_angles(sc), sc])
 
-    def _rotation_margin(self) -> np.ndarray | None:
-        """Per-stage tightening of the rule half-spaces (m), for their rotation
+    def _rotation_margin(self, plan: str = "primary") -> np.ndarray | None:
+        """Per-stage tightening of one plan's rule half-spaces (m), for their rotation
         (constraints.ship_halfspaces); chapter 3 tightens nothing."""
         return None
 
@@ -202,7 +203,7 @@ class MPCCPlanner:
         """Everything of a step before the solve (Algorithm 1): s, roles, the shifted
         plan, the half-spaces and heading floor, q_u and the path reference."""
         y = np.asarray(obs.y, dtype=float)
-        dk, m = self.prob.size.dk_s, self.prob.m
+        dk = self.prob.size.dk_s
         self._s = self.path.closest(y[:2], self._s)
         z0 = np.concatenate([y, [self._s]])
         if self.cfg.adapt_to_estimate and obs.health.estimate is not None:
@@ -221,18 +222,37 @@ class MPCCPlanner:
         Zs[:, 6] += self._s - Zs[0, 6]
         Zs[0] = z0
 
-        # constraints for GW / EM ships, packed into at most m slots (nearest first)
-        hs = generate(Zs[:, :2], obs.obstacles, self.roles, self.rho, dk, self.cfg.constraints,
-                      apparent, self._rotation_margin())
-        cols = [c for c in range(hs.L.shape[1]) if hs.active[1:, c].any()]
-        if len(cols) > m:
-            dist = [float(np.hypot(*(obs.obstacles[hs.ship[c]].position - y[:2]))) for c in cols]
-            cols = [cols[i] for i in np.argsort(dist, kind="stable")[:m]]
-            log.warning("more constrained ships than max_ships=%d: keeping the nearest", m)
+        floor = self._floor(obs.t, y, obs, Zs)
+        hs, cols, L, lv = self._pose_rows(Zs, obs, apparent, self._rotation_margin(), floor)
+        w = self.cfg.weights
+        q_of = {Role.STAND_ON: w.q_u_so, Role.GIVE_WAY: w.q_u_gw, Role.EMERGENCY: w.q_u_em}
+        q_u = min((q_of[r] for r in self.roles.values()), default=w.q_u_so)
+        shift = int(round(self.dt / dk)) if abs(self.dt / dk - round(self.dt / dk)) < 1e-9 else 0
+        return StepData(z0=z0, Zs=Zs, Us=Us, hs=hs, cols=cols, L=L, lv=lv, floor=floor,
+                        q_u=q_u, ref=self._path_reference(Zs[:, 6]), shift=shift,
+                        apparent=apparent)
+
+    def _pose_rows(self, Zs: np.ndarray, obs: Observation, apparent: dict[str, bool],
+                   margin: np.ndarray | None, floor: np.ndarray | None,
+                   cols: list[int] | None = None
+                   ) -> tuple[Halfspaces, list[int], np.ndarray, np.ndarray]:
+        """The pose constraints of stages 1..N for the predicted poses ``Zs`` (Algorithm 1:
+        a half-space per GW / EM ship and stage, (3.24)-(3.32)), packed into at most m
+        slots (nearest ships first, or the given ``cols``), plus the heading floor in one
+        more slot. Returns the half-spaces, the columns kept and L (N, n, 3), l (N, n)."""
+        m, y = self.prob.m, np.asarray(obs.y, dtype=float)
+        hs = generate(Zs[:, :2], obs.obstacles, self.roles, self.rho, self.prob.size.dk_s,
+                      self.cfg.constraints, apparent, margin)
+        if cols is None:
+            cols = [c for c in range(hs.L.shape[1]) if hs.active[1:, c].any()]
+            if len(cols) > m:
+                dist = [float(np.hypot(*(obs.obstacles[hs.ship[c]].position - y[:2])))
+                        for c in cols]
+                cols = [cols[i] for i in np.argsort(dist, kind="stable")[:m]]
+                log.warning("more constrained ships than max_ships=%d: keeping the nearest", m)
         L = np.zeros((self.prob.N, len(cols), 3))
         L[:, :, :2] = hs.L[1:, cols]
         lv = hs.l[1:, cols]
-        floor = self._floor(obs.t, y, obs, Zs)
         if floor is not None and len(cols) < m:     # one slot: -c psi_k <= -c floor_k
             # c = FLOOR_SCALE m/rad: the same hard constraint, but in the relaxed QP's exact
             # L1 penalty one degree below the floor weighs like c pi / 180 m of a half-space
@@ -242,12 +262,7 @@ class MPCCPlanner:
             A[ok, 0, 2] = -c
             L = np.concatenate([L, A], axis=1)
             lv = np.concatenate([lv, np.where(ok, -c * floor, 1.0)[:, None]], axis=1)
-        w = self.cfg.weights
-        q_of = {Role.STAND_ON: w.q_u_so, Role.GIVE_WAY: w.q_u_gw, Role.EMERGENCY: w.q_u_em}
-        q_u = min((q_of[r] for r in self.roles.values()), default=w.q_u_so)
-        shift = int(round(self.dt / dk)) if abs(self.dt / dk - round(self.dt / dk)) < 1e-9 else 0
-        return StepData(z0=z0, Zs=Zs, Us=Us, hs=hs, cols=cols, L=L, lv=lv, floor=floor,
-                        q_u=q_u, ref=self._path_reference(Zs[:, 6]), shift=shift)
+        return hs, cols, L, lv
 
     def _extras(self, obs: Observation, sd: StepData, Z: np.ndarray) -> dict:
         return {"plan_xy": Z[:, :2].copy(), "plan_psi": Z[:, 2].copy(),

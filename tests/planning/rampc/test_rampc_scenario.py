@@ -101,3 +101,48 @@ def test_rampc_scenario_runs_a_few_steps(design_cache, tmp_path, monkeypatch, ba
     res.logs["tube_l_x3"][k] -= 3.0 * res.logs["tube_l_delta1"][k] / np.sqrt(d.P[3, 3])
     bad = tube_checks(res, r.controller.designs)["left"]
     assert bad.violations == [res.t[k]] and bad.max_ratio >= 2.0
+
+
+def test_each_plan_gets_rule_half_spaces_about_its_own_prediction(design_cache, monkeypatch,
+                                                                   model, quiet_designs):
+    """Algorithm 1 per plan: every plan's warm start (its shifted previous plan) satisfies
+    its own rule half-spaces tightened by its own eps_o delta (the rotation margin), and
+    the contingency plans' half-spaces are not the primary's once their plans differ."""
+    from seaway.planning.problem import HS, NA
+    from seaway.planning.rampc.problem import CONTINGENCY
+
+    monkeypatch.setenv("SEAWAY_CACHE", str(design_cache))
+    # Rule 8.b off: its constraint is built at stage 1 and held at every stage, so the
+    # later stages of a prediction need not satisfy it (constraints.generate)
+    doc = _doc(horizon=6, design_grid_points=2, backend="rti",
+               constraints={"apparent_distance_m": 0.0})
+    doc["obstacles"][0]["start"]["x"] = 14.0          # head-on, inside rho_enc: give way
+    doc["duration"] = 2.0
+    sc = validate_mapping(doc, "x.yaml")
+    r = build_run(sc)
+    _seed_cache(model, r.controller._design_source.args[1], quiet_designs)
+    planner = r.controller
+    prob = planner.prob
+    seen = {"rows": 0, "differ": 0}
+    solve = planner.backend.solve
+
+    def checked(p, lbw, ubw, warm):
+        hs = p[prob.p_slices["hs"]].reshape(len(PLANS), prob.N, prob.m, HS)
+        for b, plan in enumerate(PLANS):
+            z = prob.unpack(warm.w, plan)["z"]
+            margin = planner._rotation_margin(plan)
+            for k in range(1, prob.N + 1):
+                a, lv = hs[b, k - 1, 0, :NA], hs[b, k - 1, 0, NA]
+                if not np.any(a[:2]):
+                    continue
+                seen["rows"] += 1
+                assert a[:2] @ z[k, :2] <= lv - margin[k] + 1e-9, (plan, k)
+            if plan in CONTINGENCY and not np.allclose(hs[b], hs[0]):
+                seen["differ"] += 1
+        return solve(p, lbw, ubw, warm)
+
+    monkeypatch.setattr(planner.backend, "solve", checked)
+    res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, planner, r.config, None)
+    assert planner.roles["OV1"].name == "GIVE_WAY"
+    assert not res.collisions
+    assert seen["rows"] > 100 and seen["differ"] > 0, seen

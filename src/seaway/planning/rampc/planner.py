@@ -147,21 +147,15 @@ class RAMPCPlanner(MPCCPlanner):
         delta = d.n_bar * d.rho ** k + d.d_bar * (1 - d.rho ** k) / (1 - d.rho)
         return np.minimum(delta, d.delta_bar)
 
-    def _rotation_margin(self) -> np.ndarray:
-        """eps_o delta_k of (6.38) per stage, the largest over the plans, from the previous
-        tubes shifted by one step (dk = dt, checked by the loader; the nominal tube guess
-        at the first step, the last usable tubes after a failed solve): the rule
-        half-spaces then rotate no further than keeps the shifted primary plan feasible
-        for every plan's tightening (all plans share the half-spaces and the first
-        stages). The primary's margin alone would rotate further after a fault, when the
-        contingency tubes are the larger; not measured."""
-        N = self.prob.N
-        out = np.zeros(N + 1)
-        for plan, d in self.designs.items():
-            prev = self._tubes.get(plan)
-            delta = self._nominal_tube(plan) if prev is None else np.r_[prev[1:], prev[-1]]
-            out = np.maximum(out, d.eps_o * delta)
-        return out
+    def _rotation_margin(self, plan: str = "primary") -> np.ndarray:
+        """eps_o delta_k of (6.38) per stage for one plan, from its previous tube shifted
+        by one step (dk = dt, checked by the loader; the nominal tube guess at the first
+        step, the last usable tube after a failed solve): that plan's rule half-spaces,
+        built about its own shifted prediction, then rotate no further than keeps that
+        prediction feasible for its own tightening."""
+        prev = self._tubes.get(plan)
+        delta = self._nominal_tube(plan) if prev is None else np.r_[prev[1:], prev[-1]]
+        return self.designs[plan].eps_o * delta
 
     def step(self, obs: Observation) -> ControlOutput:
         self.prob                                  # noqa: B018 (builds it at the first step)
@@ -193,9 +187,27 @@ class RAMPCPlanner(MPCCPlanner):
             # plan afresh from the measured state (as at the first step)
             Za, Fa = self._initial_guess(sd.z0)
             shifted = {plan: (Za.copy(), Fa.copy()) for plan in CONTINGENCY}
+        # each plan's rule half-spaces about its own prediction (Algorithm 1 per plan, the
+        # same ships and roles): a contingency plan that cannot follow the primary's path
+        # gets half-spaces it can keep rather than the primary's (docs/rampc.md)
+        plan_rows = {}
+        if Za is not sd.Zs:
+            plan_rows["primary"] = self._pose_rows(Za, obs, sd.apparent,
+                                                   self._rotation_margin(), sd.floor,
+                                                   sd.cols)[2:]
+        L1, l1 = plan_rows.get("primary", (sd.L, sd.lv))
+        for plan, (Zc, _) in shifted.items():
+            Lc, lc = self._pose_rows(Zc, obs, sd.apparent, self._rotation_margin(plan),
+                                     sd.floor, sd.cols)[2:]
+            # stage 1 follows from the shared first input, the same for every plan up to
+            # the plans' parameters: it keeps the primary's half-spaces (two rotations
+            # about two predictions of one point can leave it no room)
+            Lc[0], lc[0] = L1[0], l1[0]
+            plan_rows[plan] = (Lc, lc)
         guess = {"primary": self._tube_guess(Fa, Za),
                  **{plan: self._tube_guess(F, Z, plan) for plan, (Z, F) in shifted.items()}}
-        p = self.prob.parameters(theta_bar, eta, self.u_ref, sd.q_u, sd.ref, sd.L, sd.lv)
+        p = self.prob.parameters(theta_bar, eta, self.u_ref, sd.q_u, sd.ref, sd.L, sd.lv,
+                                 plan_rows)
         lbw, ubw = self.prob.bounds(sd.z0)
         # the previous solve's multipliers, unshifted (a receding horizon changes them
         # slowly); none after an isolation, when the primary plan is re-seeded

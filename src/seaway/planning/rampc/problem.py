@@ -117,16 +117,19 @@ class RAMPCProblem:
         em = error_model(model, dk, design.settings.substeps)
         self.em = em
 
-        # parameters: theta_bar (3), eta (3), u_ref, q_u, path reference, half-spaces
-        self.n_p = 2 * NTHETA + 2 + 4 * (N + 1) + HS * m * N
+        # parameters: theta_bar (3), eta (3), u_ref, q_u, path reference, and the rule
+        # half-spaces of each plan (PLANS order; each built about that plan's prediction)
+        nhs = HS * m * N
+        self.n_p = 2 * NTHETA + 2 + 4 * (N + 1) + len(PLANS) * nhs
         p = ca.SX.sym("p", self.n_p)
         th_bar, eta, u_ref, q_u = p[0:3], p[3:6], p[6], p[7]
         r0 = 8
         ref = ca.reshape(p[r0:r0 + 4 * (N + 1)], 4, N + 1)
         off = r0 + 4 * (N + 1)
-        hs = ca.reshape(p[off:off + HS * m * N], HS * m, N)
+        hs_of = [ca.reshape(p[off + b * nhs:off + (b + 1) * nhs], HS * m, N)
+                 for b in range(len(PLANS))]
         self.p_slices = {"theta": slice(0, 3), "eta": slice(3, 6), "u_ref": 6, "q_u": 7,
-                         "ref": slice(r0, off), "hs": slice(off, off + HS * m * N)}
+                         "ref": slice(r0, off), "hs": slice(off, off + len(PLANS) * nhs)}
 
         # one plan's block of the decision vector
         self.block = (N + 1) * NZ + N * NF + N * NTHETA + (N + 1) + N
@@ -169,6 +172,7 @@ class RAMPCProblem:
             F0.append(Fk[0])
             design = self.designs[plan]
             eps = design.eps_s
+            hs = hs_of[b]
             if plan == "primary":
                 theta, box = th_bar, eta
             else:
@@ -281,23 +285,30 @@ class RAMPCProblem:
         return lb, ub
 
     def parameters(self, theta_bar: np.ndarray, eta: np.ndarray, u_ref: float, q_u: float,
-                   ref: np.ndarray, L: np.ndarray, l: np.ndarray) -> np.ndarray:
+                   ref: np.ndarray, L: np.ndarray, l: np.ndarray,
+                   plan_rows: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None
+                   ) -> np.ndarray:
         """Pack p; ``eta`` the per-axis half-widths of the FPS box; ``L`` (N, n, 3), ``l`` (N, n)
-        the chapter-3 pose constraints of stages 1..N (as MPCCProblem.parameters)."""
+        the chapter-3 pose constraints of stages 1..N (as MPCCProblem.parameters), of every
+        plan not in ``plan_rows`` (plan -> its own (L, l), built about its prediction)."""
         N, m = self.N, self.m
-        n = L.shape[1]
-        if n > m:
-            raise ValueError(f"{n} constraint slots needed, the planner has max_ships = {m}")
-        hs = np.zeros((N, m, HS))
-        hs[:, :, NA] = 1.0
-        hs[:, :n, :L.shape[2]] = L
-        hs[:, :n, NA] = l
+        plan_rows = plan_rows or {}
+        hs = np.zeros((len(PLANS), N, m, HS))
+        hs[..., NA] = 1.0
+        for b, plan in enumerate(PLANS):
+            Lb, lb = plan_rows.get(plan, (L, l))
+            n = Lb.shape[1]
+            if n > m:
+                raise ValueError(f"{n} constraint slots needed, the planner has "
+                                 f"max_ships = {m}")
+            hs[b, :, :n, :Lb.shape[2]] = Lb
+            hs[b, :, :n, NA] = lb
         p = np.empty(self.n_p)
         p[0:3] = theta_bar
         p[3:6] = eta
         p[6], p[7] = u_ref, q_u
         p[self.p_slices["ref"]] = np.asarray(ref, dtype=float).T.ravel()
-        p[self.p_slices["hs"]] = hs.reshape(N, HS * m).ravel()
+        p[self.p_slices["hs"]] = hs.reshape(len(PLANS), N, HS * m).ravel()
         return p
 
     def unpack(self, w: np.ndarray, plan: str = "primary") -> dict[str, np.ndarray]:

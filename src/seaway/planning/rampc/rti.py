@@ -241,22 +241,21 @@ class RAMPCRTIBackend:
 
     def _rows_of(self, p: np.ndarray, a_w: np.ndarray):
         """Candidate rows of every node for this solve: the constant ones and the rule
-        half-spaces (6.7g) of stages 1..N, tightened per plan."""
+        half-spaces (6.7g) of stages 1..N, each plan's own, tightened per plan."""
         prob, N, m = self.prob, self.N, self.m
-        hs = p[prob.p_slices["hs"]].reshape(N, m, HS)
+        hs = p[prob.p_slices["hs"]].reshape(len(PLANS), N, m, HS)
         C, ug, valid = self._Cc.copy(), self._ugc.copy(), self._valid.copy()
-        a = hs[:, :, :NA]
+        a = hs[..., :NA]                                                  # (nb, N, m, 3)
         sl = self._rows["hs"]
-        C[:, :, sl, :NA] = a[None]
-        nxy = np.sqrt(a[:, :, 0] ** 2 + a[:, :, 1] ** 2 + 1e-12)
-        C[:, :, sl, ID] = (self._eps_o[:, None, None] * nxy[None]
-                           + self._eps_psi[:, None, None] * np.abs(a[None, :, :, 2]))
-        ug[:, :, sl] = hs[None, :, :, NA]
-        used = np.any(a != 0.0, axis=2)                                   # (N, m)
-        valid[:, :, sl] = used[None]
+        C[:, :, sl, :NA] = a
+        nxy = np.sqrt(a[..., 0] ** 2 + a[..., 1] ** 2 + 1e-12)
+        C[:, :, sl, ID] = (self._eps_o[:, None, None] * nxy
+                           + self._eps_psi[:, None, None] * np.abs(a[..., 2]))
+        ug[:, :, sl] = hs[..., NA]
+        valid[:, :, sl] = np.any(a != 0.0, axis=3)                        # (nb, N, m)
         if not prob.rweights.contingency_floors:
-            floor = (a[:, :, 0] ** 2 + a[:, :, 1] ** 2) == 0.0
-            valid[1:, :, sl] &= ~floor[None]
+            floor = (a[1:, ..., 0] ** 2 + a[1:, ..., 1] ** 2) == 0.0
+            valid[1:, :, sl] &= ~floor
         # the primary's norm rows matter only for thrusters with uncertainty
         nsl = self._rows["norm"]
         valid[0, :N - 1, nsl] = (a_w[0] > 0.0)[self._norm_thruster][None, :]
