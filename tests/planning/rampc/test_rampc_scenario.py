@@ -106,8 +106,10 @@ def test_rampc_scenario_runs_a_few_steps(design_cache, tmp_path, monkeypatch, ba
 def test_each_plan_gets_rule_half_spaces_about_its_own_prediction(design_cache, monkeypatch,
                                                                    model, quiet_designs):
     """Algorithm 1 per plan: every plan's warm start (its shifted previous plan) satisfies
-    its own rule half-spaces tightened by its own eps_o delta (the rotation margin), and
-    the contingency plans' half-spaces are not the primary's once their plans differ."""
+    its own rule half-spaces tightened by its own eps_o delta (the rotation margin) from
+    stage 2 on (stage 1 keeps the primary's: the shared first input fixes it), and
+    the contingency plans' half-spaces are not the primary's once their plans differ.
+    And every solve's plans share their first input (6.7j)."""
     from seaway.planning.problem import HS, NA
     from seaway.planning.rampc.problem import CONTINGENCY
 
@@ -123,7 +125,7 @@ def test_each_plan_gets_rule_half_spaces_about_its_own_prediction(design_cache, 
     _seed_cache(model, r.controller._design_source.args[1], quiet_designs)
     planner = r.controller
     prob = planner.prob
-    seen = {"rows": 0, "differ": 0}
+    seen = {"rows": 0, "differ": 0, "solves": 0}
     solve = planner.backend.solve
 
     def checked(p, lbw, ubw, warm):
@@ -131,7 +133,9 @@ def test_each_plan_gets_rule_half_spaces_about_its_own_prediction(design_cache, 
         for b, plan in enumerate(PLANS):
             z = prob.unpack(warm.w, plan)["z"]
             margin = planner._rotation_margin(plan)
-            for k in range(1, prob.N + 1):
+            if b:        # stage 1 follows from the shared first input: the primary's rows
+                np.testing.assert_array_equal(hs[b, 0], hs[0, 0])
+            for k in range(1 if b == 0 else 2, prob.N + 1):
                 a, lv = hs[b, k - 1, 0, :NA], hs[b, k - 1, 0, NA]
                 if not np.any(a[:2]):
                     continue
@@ -139,10 +143,16 @@ def test_each_plan_gets_rule_half_spaces_about_its_own_prediction(design_cache, 
                 assert a[:2] @ z[k, :2] <= lv - margin[k] + 1e-9, (plan, k)
             if plan in CONTINGENCY and not np.allclose(hs[b], hs[0]):
                 seen["differ"] += 1
-        return solve(p, lbw, ubw, warm)
+        res = solve(p, lbw, ubw, warm)
+        if res.usable:                                   # (6.7j) in every solve
+            f0 = prob.unpack(res.w, "primary")["f"][0]
+            for plan in CONTINGENCY:
+                np.testing.assert_array_equal(prob.unpack(res.w, plan)["f"][0], f0)
+            seen["solves"] += 1
+        return res
 
     monkeypatch.setattr(planner.backend, "solve", checked)
     res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, planner, r.config, None)
     assert planner.roles["OV1"].name == "GIVE_WAY"
     assert not res.collisions
-    assert seen["rows"] > 100 and seen["differ"] > 0, seen
+    assert seen["rows"] > 100 and seen["differ"] > 0 and seen["solves"] == len(res.t), seen
