@@ -194,7 +194,8 @@ def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
           f"{meta['machine']}, Python {meta['python']}; "
           + (f"wall time {meta['wall_s']:.0f} s with --jobs {meta['jobs']}"
              if not meta.get("report_only") else "page rewritten from the stored results")
-          + f"; {len(rows)} runs stored.", "",
+          + f"; {len(rows)} runs stored." + (f" {meta['note']}" if meta.get("note") else ""),
+          "",
           "Runs: " + ", ".join(meta["encounters"]) + f" x thruster {{{', '.join(THRUSTERS)}}} x "
           f"effectiveness {{{', '.join(str(e) for e in EFFECTIVENESS)}}} x "
           f"{meta['per_case']} fault times spread over each encounter, a set-membership "
@@ -253,6 +254,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--showcase-from", default="",
                     help="figures from this finished `seaway run` of head_on_fault_rampc "
                          "instead of running it again")
+    ap.add_argument("--note", default="",
+                    help="a sentence for the page on how the stored results were made (e.g. "
+                         "which planners' runs were rerun at which commit)")
     ap.add_argument("--showcase-note", default="as shipped",
                     help="how the --showcase-from run differs from the shipped file")
     ap.add_argument("--encounters", default=",".join(ENCOUNTERS),
@@ -296,6 +300,7 @@ def main(argv: list[str] | None = None) -> int:
         if (show / name).exists():
             shutil.copy(show / name, img / f"validation-ch6-{name}")
     meta["showcase_note"] = args.showcase_note
+    meta["note"] = args.note
     meta["figure"] = "img/validation-ch6-rampc_tubes.png"
     meta["figure_check"] = "img/validation-ch6-rampc_tube_check.png"
     summary = json.loads((show / "summary.json").read_text())

@@ -202,7 +202,7 @@ def build_controller(sc: Scenario, model: VesselModel, path: RefPath) -> Control
             progress=True)
         return RAMPCPlanner(model, path, sc.ego.reference_speed, sc.dt, design, RAMPCSettings(
             mpcc=MPCCSettings(**common), max_iter=pl.max_iter,
-            max_wall_time_s=pl.max_wall_time_s,
+            max_wall_time_s=pl.max_wall_time_s, plan_halfspaces=pl.plan_halfspaces,
             weights=RAMPCWeights(contingency_weight=pl.contingency_weight,
                                  contingency_floors=pl.contingency_floors)))
     settings = MPCCSettings(

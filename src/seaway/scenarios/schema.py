@@ -213,6 +213,8 @@ class RAMPCPlannerSpec(_Strict):
     max_iter: Annotated[int, Field(ge=1, le=100_000)] = 300
     max_wall_time_s: PositiveFloat = 30.0
     contingency_floors: bool = False     # heading floors in the contingency plans too
+    # rule half-spaces per plan, about its own prediction (off: all share the primary's)
+    plan_halfspaces: bool = False
 
 
 PlannerSpec = Annotated[LOSPlanner | MPCCPlannerSpec | RAMPCPlannerSpec,  # type: ignore

@@ -105,7 +105,7 @@ def test_rampc_scenario_runs_a_few_steps(design_cache, tmp_path, monkeypatch, ba
 
 def test_each_plan_gets_rule_half_spaces_about_its_own_prediction(design_cache, monkeypatch,
                                                                    model, quiet_designs):
-    """Algorithm 1 per plan: every plan's warm start (its shifted previous plan) satisfies
+    """Algorithm 1 per plan (``plan_halfspaces``): every plan's warm start (its shifted previous plan) satisfies
     its own rule half-spaces tightened by its own eps_o delta (the rotation margin) from
     stage 2 on (stage 1 keeps the primary's: the shared first input fixes it), and
     the contingency plans' half-spaces are not the primary's once their plans differ.
@@ -116,7 +116,7 @@ def test_each_plan_gets_rule_half_spaces_about_its_own_prediction(design_cache, 
     monkeypatch.setenv("SEAWAY_CACHE", str(design_cache))
     # Rule 8.b off: its constraint is built at stage 1 and held at every stage, so the
     # later stages of a prediction need not satisfy it (constraints.generate)
-    doc = _doc(horizon=6, design_grid_points=2, backend="rti",
+    doc = _doc(horizon=6, design_grid_points=2, backend="rti", plan_halfspaces=True,
                constraints={"apparent_distance_m": 0.0})
     doc["obstacles"][0]["start"]["x"] = 14.0          # head-on, inside rho_enc: give way
     doc["duration"] = 2.0

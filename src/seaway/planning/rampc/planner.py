@@ -1,7 +1,8 @@
 """The contingency RAMPC planner (Algorithm 7) as a Controller.
 
 Each step: Algorithm 1 of chapter 3 as in :class:`~seaway.planning.mpcc.MPCCPlanner`
-(roles, shifted plan, rule half-spaces, heading floor, q_u, path reference); the FPS box
+(roles, shifted plan, rule half-spaces, heading floor, q_u, path reference; with
+``plan_halfspaces`` the rule half-spaces of every plan about its own prediction); the FPS box
 of the set-membership diagnoser (``Health.flags`` ``fps_lo_*``/``fps_hi_*``, chapter 5)
 gives theta_bar_t (its centre) and eta_t (its half-widths, per axis), (6.19); without
 such a diagnoser the primary plan assumes the healthy model exactly (eta = 0). Then
@@ -26,7 +27,7 @@ import numpy as np
 from seaway.control.allocation import inputs_of_forces
 from seaway.paths import Path
 from seaway.planning.backends import IpoptBackend, PlanResult, SolveStatus, WarmStart
-from seaway.planning.mpcc import MPCCPlanner, MPCCSettings, _shift
+from seaway.planning.mpcc import MPCCPlanner, MPCCSettings, StepData, _shift
 from seaway.planning.problem import NZ
 from seaway.planning.rampc.design import TubeDesign
 from seaway.planning.rampc.forces import NF, norm_epigraph
@@ -47,6 +48,10 @@ class RAMPCSettings:
     weights: RAMPCWeights = field(default_factory=RAMPCWeights)
     max_iter: int = 300                   # IPOPT iterations per solve (deterministic)
     max_wall_time_s: float = 30.0         # a safety net; results then depend on the machine
+    #: each contingency plan's rule half-spaces about its own shifted prediction (stage 1
+    #: the primary's); off, every plan keeps the primary's. Off by default: on, the
+    #: chapter-6 campaign had 3 collisions for (c) instead of 0 (docs/rampc.md)
+    plan_halfspaces: bool = False
 
 
 def fps_box(flags: dict) -> tuple[np.ndarray, np.ndarray] | None:
@@ -148,14 +153,40 @@ class RAMPCPlanner(MPCCPlanner):
         return np.minimum(delta, d.delta_bar)
 
     def _rotation_margin(self, plan: str = "primary") -> np.ndarray:
-        """eps_o delta_k of (6.38) per stage for one plan, from its previous tube shifted
-        by one step (dk = dt, checked by the loader; the nominal tube guess at the first
-        step, the last usable tube after a failed solve): that plan's rule half-spaces,
-        built about its own shifted prediction, then rotate no further than keeps that
-        prediction feasible for its own tightening."""
-        prev = self._tubes.get(plan)
-        delta = self._nominal_tube(plan) if prev is None else np.r_[prev[1:], prev[-1]]
-        return self.designs[plan].eps_o * delta
+        """eps_o delta_k of (6.38) per stage, from the previous tubes shifted by one step
+        (dk = dt, checked by the loader; the nominal tube guess at the first step, the
+        last usable tubes after a failed solve): the rule half-spaces then rotate no
+        further than keeps the shifted prediction they are built about feasible for the
+        tightening. With ``plan_halfspaces`` each plan's own; otherwise, as all plans
+        share the primary's half-spaces, the largest over the plans."""
+        def own(q: str) -> np.ndarray:
+            prev = self._tubes.get(q)
+            delta = self._nominal_tube(q) if prev is None else np.r_[prev[1:], prev[-1]]
+            return self.designs[q].eps_o * delta
+
+        if self.rcfg.plan_halfspaces:
+            return own(plan)
+        return np.max([own(q) for q in self.designs], axis=0)
+
+    def _plan_rows(self, obs: Observation, sd: StepData, Za: np.ndarray,
+                   shifted: dict[str, tuple[np.ndarray, np.ndarray]]
+                   ) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """``plan_halfspaces``: every plan's rule half-spaces about its own prediction
+        (Algorithm 1 per plan: the same ships, roles and Rule 8.b state, its own margin).
+        Stage 1 keeps the primary's in every plan: the shared first input fixes that stage
+        up to the plans' parameters, and two rotations about two predictions of nearly
+        the same point can leave it no room."""
+        rows = {}
+        if Za is not sd.Zs:
+            rows["primary"] = self._pose_rows(Za, obs, sd.apparent, self._rotation_margin(),
+                                              sd.floor, sd.cols)[2:]
+        L1, l1 = rows.get("primary", (sd.L, sd.lv))
+        for plan, (Zc, _) in shifted.items():
+            Lc, lc = self._pose_rows(Zc, obs, sd.apparent, self._rotation_margin(plan),
+                                     sd.floor, sd.cols)[2:]
+            Lc[0], lc[0] = L1[0], l1[0]
+            rows[plan] = (Lc, lc)
+        return rows
 
     def step(self, obs: Observation) -> ControlOutput:
         self.prob                                  # noqa: B018 (builds it at the first step)
@@ -187,23 +218,8 @@ class RAMPCPlanner(MPCCPlanner):
             # plan afresh from the measured state (as at the first step)
             Za, Fa = self._initial_guess(sd.z0)
             shifted = {plan: (Za.copy(), Fa.copy()) for plan in CONTINGENCY}
-        # each plan's rule half-spaces about its own prediction (Algorithm 1 per plan, the
-        # same ships and roles): a contingency plan that cannot follow the primary's path
-        # gets half-spaces it can keep rather than the primary's (docs/rampc.md)
-        plan_rows = {}
-        if Za is not sd.Zs:
-            plan_rows["primary"] = self._pose_rows(Za, obs, sd.apparent,
-                                                   self._rotation_margin(), sd.floor,
-                                                   sd.cols)[2:]
-        L1, l1 = plan_rows.get("primary", (sd.L, sd.lv))
-        for plan, (Zc, _) in shifted.items():
-            Lc, lc = self._pose_rows(Zc, obs, sd.apparent, self._rotation_margin(plan),
-                                     sd.floor, sd.cols)[2:]
-            # stage 1 follows from the shared first input, the same for every plan up to
-            # the plans' parameters: it keeps the primary's half-spaces (two rotations
-            # about two predictions of one point can leave it no room)
-            Lc[0], lc[0] = L1[0], l1[0]
-            plan_rows[plan] = (Lc, lc)
+        plan_rows = (self._plan_rows(obs, sd, Za, shifted) if self.rcfg.plan_halfspaces
+                     else {})
         guess = {"primary": self._tube_guess(Fa, Za),
                  **{plan: self._tube_guess(F, Z, plan) for plan, (Z, F) in shifted.items()}}
         p = self.prob.parameters(theta_bar, eta, self.u_ref, sd.q_u, sd.ref, sd.L, sd.lv,
