@@ -105,11 +105,11 @@ def test_rampc_scenario_runs_a_few_steps(design_cache, tmp_path, monkeypatch, ba
 
 def test_each_plan_gets_rule_half_spaces_about_its_own_prediction(design_cache, monkeypatch,
                                                                    model, quiet_designs):
-    """Algorithm 1 per plan (``plan_halfspaces``): every plan's warm start (its shifted previous plan) satisfies
-    its own rule half-spaces tightened by its own eps_o delta (the rotation margin) from
-    stage 2 on (stage 1 keeps the primary's: the shared first input fixes it), and
-    the contingency plans' half-spaces are not the primary's once their plans differ.
-    And every solve's plans share their first input (6.7j)."""
+    """Algorithm 1 per plan (``plan_halfspaces``): every plan's warm start (its shifted
+    previous plan) satisfies its own rule half-spaces tightened by its own eps_o delta (the
+    rotation margin) from stage 2 on (stage 1 keeps the primary's: the shared first input
+    fixes it), and the contingency plans' half-spaces are not the primary's once their
+    plans differ. And every solve's plans share their first input (6.7j)."""
     from seaway.planning.problem import HS, NA
     from seaway.planning.rampc.problem import CONTINGENCY
 
