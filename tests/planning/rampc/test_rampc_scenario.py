@@ -77,7 +77,21 @@ def test_rampc_scenario_runs_a_few_steps(design_cache, tmp_path, monkeypatch, ba
     _seed_cache(model, settings, quiet_designs)
     # the design waits for the first step
     assert not r.controller.built
+    prob = r.controller.prob
+    solve, solves = r.controller.backend.solve, []
+
+    def shared_first_input(*args):
+        out = solve(*args)
+        assert out.usable, out.status
+        f0 = prob.unpack(out.w, "primary")["f"][0]
+        for plan in PLANS[1:]:                                   # (6.7j) in every solve
+            np.testing.assert_array_equal(prob.unpack(out.w, plan)["f"][0], f0)
+        solves.append(out.status)
+        return out
+
+    monkeypatch.setattr(r.controller.backend, "solve", shared_first_input)
     res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, r.controller, r.config, None)
+    assert len(solves) == len(res.t)
     for name, d in quiet_designs.items():                      # read from the cache
         np.testing.assert_array_equal(r.controller.designs[name].P, d.P)
     assert r.controller.backend.name == backend
