@@ -31,8 +31,9 @@ Constraints, for each plan with its box (theta_bar, eta):
   TubeDesign.mixed_uncertainty explains why;
 - (6.7f) the rows of Z (velocities at k = 1..N, forces at k = 0..N-1):
   L_j [x; f] + eps_j delta_k <= l_j;
-- (6.7g) the rule half-spaces (and heading floor) of chapter 3 at k = 1..N, each plan's
-  own (built about its prediction; parameters per plan):
+- (6.7g) the rule half-spaces (and heading floor) of chapter 3 at k = 1..N, one block of
+  parameters per plan (the planner fills every block with the primary's half-spaces, or
+  with each plan's own under ``plan_halfspaces``):
   a_xy . p_k + a_psi psi_k - b + (eps_o |a_xy| + eps_psi |a_psi|) delta_k <= 0;
   the heading floors (a_xy = 0) bind the contingency plans only with
   ``RAMPCWeights.contingency_floors``;

@@ -198,7 +198,8 @@ class RAMPCRTIBackend:
                 # hold as 0 <= l_s and only cost HPIPM time
                 own = np.asarray(FORCE_THRUSTER) == b - 1
                 idle = ~np.any(Lf[:, ~own] != 0.0, axis=1)
-                assert np.all(d.l_s[fr][idle] >= 0.0)
+                if np.any(d.l_s[fr][idle] < 0.0):
+                    raise ValueError(f"{plan}: zero force violates its idle thruster's rows")
                 valid[b, :N - 1, np.flatnonzero(idle)] = False
             if b == 0:                                # the primary's force norms
                 sl = self._rows["norm"]
@@ -241,7 +242,8 @@ class RAMPCRTIBackend:
 
     def _rows_of(self, p: np.ndarray, a_w: np.ndarray):
         """Candidate rows of every node for this solve: the constant ones and the rule
-        half-spaces (6.7g) of stages 1..N, each plan's own, tightened per plan."""
+        half-spaces (6.7g) of stages 1..N from each plan's parameter block, tightened per
+        plan."""
         prob, N, m = self.prob, self.N, self.m
         hs = p[prob.p_slices["hs"]].reshape(len(PLANS), N, m, HS)
         C, ug, valid = self._Cc.copy(), self._ugc.copy(), self._valid.copy()
