@@ -209,3 +209,11 @@ def test_rti_later_iteration_failure_keeps_the_first_iterate(model):
     out = pl.step(_obs(0.25, [0.25, 0, 0, 1.0, 0, 0], [ship]))
     assert out.status == "ok" and out.log["iterations"] == 1 and len(calls) == 2
     assert pl.failures == 0
+
+
+def test_rti_mirrors_the_decoupled_blocks_of_the_stage_hessian(model):
+    """(x, y, s) enter the dynamics linearly and couple only in the path cost, so the
+    stage Hessian splits into (x, y, s) and the rest, each mirrored on its own."""
+    pl = MPCCPlanner(model, waypoint_path([[0, 0], [100, 0]]), 1.0, 0.25, MPCCSettings(
+        size=ProblemSize(horizon=10, max_ships=1), backend="rti"))
+    assert pl.backend._mirror.groups == [[0, 1, 6], [2, 3, 4, 5, 7, 8, 9, 10, 11]]

@@ -4,7 +4,9 @@ One RTI step linearizes problem (3.2) at the warm start (the shifted previous
 solution) and solves a single structured QP:
 
 - exact Hessian of the Lagrangian, l_k + lambda_k^T F(z_k, u_k), one 12x12 block
-  per stage, convexified per block by eigenvalue mirroring (|lambda_i| >= eps);
+  per stage, convexified per block by eigenvalue mirroring (|lambda_i| >= eps),
+  on the block's two decoupled parts ((x, y, s) and the rest) by a Jacobi method
+  warm-started from the previous eigenvectors (:mod:`seaway.planning.mirror`);
   a Gauss-Newton Hessian lets thrust x cos/sin(azimuth) stall the vessel;
 - dynamics A_k, B_k and gaps, cost gradients, from one stage function mapped over
   the horizon and compiled to C once (cached, see :mod:`seaway.codegen`);
@@ -32,6 +34,7 @@ import numpy as np
 from seaway.codegen import QuietCOutput, compiled, interpreted
 from seaway.planning.backends import PlanResult, SolveStatus, WarmStart
 from seaway.planning.hpipm_ocp import OcpQP, library
+from seaway.planning.mirror import Mirror, coupled_groups
 from seaway.planning.problem import HS, NA, NAZ, NZ, MPCCProblem
 from seaway.vessel.model import NU
 
@@ -188,6 +191,12 @@ class RTIBackend:
         self._direct: dict[int, OcpQP] = {}
         self.direct = use_direct and library() is not None
         self._pi_sign = 1.0
+        # the stage Hessian is block-diagonal ((x, y, s) enter the dynamics linearly and
+        # the cost on its own): each block is mirrored on its own, the same result
+        pattern = np.array(ca.DM(H.sparsity(), 1)) != 0
+        self._mirror = Mirror(N, NB, eps, coupled_groups(pattern | pattern.T))
+        pattern_N = np.array(ca.DM(HN.sparsity(), 1)) != 0
+        self._mirror_N = Mirror(1, NZ, eps, coupled_groups(pattern_N | pattern_N.T))
         if not self.direct:
             self._qp(self._slots(0))
 
@@ -222,12 +231,8 @@ class RTIBackend:
                                           np.tile(az[:, None], (1, N)))
         HN, gN, ellN = self._term(zN, ref[N], u_ref, q_u)
         # exact Hessian blocks, convexified by eigenvalue mirroring (|lambda| >= eps)
-        Hb = Hs.reshape(NB, N, NB).transpose(1, 2, 0)
-        Hb = 0.5 * (Hb + Hb.transpose(0, 2, 1))
-        lam_e, vec = np.linalg.eigh(Hb)
-        Hc = np.einsum("kij,kj,klj->kil", vec, np.maximum(np.abs(lam_e), self.eps), vec)
-        le, ve = np.linalg.eigh(0.5 * (HN + HN.T))
-        HNc = (ve * np.maximum(np.abs(le), self.eps)) @ ve.T
+        Hc = self._mirror(Hs.reshape(NB, N, NB).transpose(1, 2, 0))
+        HNc = self._mirror_N(HN[None])[0]
         znext = np.vstack([Z[1:], zN[None, :]])
         gap = fz.T - znext                                       # (N, NZ)
         pose = np.vstack([Z[1:, :NA], zN[None, :NA]])            # stages 1..N

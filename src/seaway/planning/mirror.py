@@ -1,0 +1,108 @@
+"""Eigenvalue mirroring of the RTI backend's stage Hessian blocks.
+
+H_c = V max(|Lambda|, eps) V' per symmetric block H = V Lambda V'. ``csrc/mirror.c``
+does it by cyclic Jacobi warm-started from the previous call's eigenvectors (the
+blocks change little between SQP iterations and control steps); it is compiled at
+first use (see :mod:`seaway.codegen`). Without a C compiler numpy's ``eigh`` does it.
+"""
+
+from __future__ import annotations
+
+import ctypes
+import functools
+from importlib import resources
+
+import numpy as np
+
+from seaway.codegen import compile_c
+
+_DP = ctypes.POINTER(ctypes.c_double)
+
+
+@functools.cache
+def library() -> ctypes.CDLL | None:
+    """The compiled routine (built once per process), or None without a C compiler."""
+    src = resources.files("seaway.planning").joinpath("csrc").joinpath("mirror.c").read_text()
+    lib = compile_c(src, "seaway_mirror")
+    if lib is None:
+        return None
+    lib.seaway_mirror.restype = ctypes.c_int
+    ip = ctypes.POINTER(ctypes.c_int)
+    lib.seaway_mirror.argtypes = [ctypes.c_int, ctypes.c_int, _DP, _DP, ctypes.c_double,
+                                  ctypes.c_int, _DP, ctypes.c_int, ip, ip]
+    return lib
+
+
+def mirror_eigh(H: np.ndarray, eps: float) -> np.ndarray:
+    """Reference: the mirrored blocks of H (..., n, n) by numpy's eigh."""
+    lam, vec = np.linalg.eigh(0.5 * (H + np.swapaxes(H, -1, -2)))
+    return np.einsum("...ij,...j,...lj->...il", vec, np.maximum(np.abs(lam), eps), vec)
+
+
+class Mirror:
+    """Mirrors batches of ``nblk`` symmetric n x n blocks, keeping each block's
+    eigenvectors for the next call's warm start.
+
+    ``groups`` partitions range(n) into index sets with no coupling between them (the
+    blocks are block-diagonal after a permutation, the entries between groups are
+    zero); each group is mirrored on its own, which gives the same result as
+    mirroring the whole block. Default: one group.
+    """
+
+    def __init__(self, nblk: int, n: int, eps: float, groups: list[list[int]] | None = None,
+                 use_c: bool = True) -> None:
+        self.nblk, self.n, self.eps = nblk, n, eps
+        groups = groups or [list(range(n))]
+        if sorted(i for g in groups for i in g) != list(range(n)):
+            raise ValueError(f"groups {groups} do not partition range({n})")
+        self.groups = groups
+        self.lib = library() if use_c else None
+        self._gsize = np.array([len(g) for g in groups], dtype=np.int32)
+        self._gidx = np.array([i for g in groups for i in g], dtype=np.int32)
+        self._v = np.zeros(nblk * sum(len(g) ** 2 for g in groups))
+        self._out = np.zeros((nblk, n, n))
+        self._warm = False
+        self.sweeps = 0
+
+    def __call__(self, H: np.ndarray) -> np.ndarray:
+        """The mirrored blocks of H (nblk, n, n); a new array."""
+        if self.lib is None:
+            out = np.zeros_like(H, dtype=float)
+            for g in self.groups:
+                ix = np.ix_(range(self.nblk), g, g)
+                out[ix] = mirror_eigh(H[ix], self.eps)
+            return out
+        h = np.ascontiguousarray(H, dtype=float)
+        ip = ctypes.POINTER(ctypes.c_int)
+        sw = self.lib.seaway_mirror(self.nblk, self.n, h.ctypes.data_as(_DP),
+                                    self._v.ctypes.data_as(_DP), self.eps, int(self._warm),
+                                    self._out.ctypes.data_as(_DP), len(self.groups),
+                                    self._gsize.ctypes.data_as(ip),
+                                    self._gidx.ctypes.data_as(ip))
+        if sw < 0:
+            self._warm = False
+            raise np.linalg.LinAlgError("Hessian block not finite or Jacobi did not converge")
+        self._warm = True
+        self.sweeps = sw
+        return self._out.copy()
+
+
+def coupled_groups(pattern: np.ndarray) -> list[list[int]]:
+    """The connected components of a symmetric structural pattern (n x n, nonzero =
+    coupled): index groups with no entries between them."""
+    n = pattern.shape[0]
+    seen, groups = [False] * n, []
+    for i0 in range(n):
+        if seen[i0]:
+            continue
+        stack, comp = [i0], []
+        seen[i0] = True
+        while stack:
+            i = stack.pop()
+            comp.append(i)
+            for j in np.flatnonzero(pattern[i]):
+                if not seen[j]:
+                    seen[j] = True
+                    stack.append(int(j))
+        groups.append(sorted(comp))
+    return groups

@@ -1,0 +1,85 @@
+"""Eigenvalue mirroring of the RTI stage Hessians (seaway.planning.mirror)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from seaway.planning.mirror import Mirror, coupled_groups, library, mirror_eigh
+
+GROUPS = [[0, 1, 6], [2, 3, 4, 5, 7, 8, 9, 10, 11]]      # the MPCC stage Hessian's
+
+
+def _blocks(rng, nblk=41, n=12, groups=None):
+    H = rng.normal(size=(nblk, n, n))
+    H = H + np.swapaxes(H, 1, 2)
+    if groups:
+        mask = np.zeros((n, n), dtype=bool)
+        for g in groups:
+            mask[np.ix_(g, g)] = True
+        H[:, ~mask] = 0.0
+    return H
+
+
+def test_mirroring_by_hand():
+    """diag(2, -3) rotated by 30 degrees mirrors to the same rotation of diag(2, 3);
+    a zero eigenvalue is lifted to eps."""
+    c, s = np.cos(np.pi / 6), np.sin(np.pi / 6)
+    R = np.array([[c, -s], [s, c]])
+    H = (R @ np.diag([2.0, -3.0]) @ R.T)[None]
+    expect = R @ np.diag([2.0, 3.0]) @ R.T
+    for use_c in (True, False):
+        m = Mirror(1, 2, 1e-4, use_c=use_c)
+        np.testing.assert_allclose(m(H)[0], expect, atol=1e-12)
+        np.testing.assert_allclose(m(np.zeros((1, 2, 2)))[0], 1e-4 * np.eye(2), atol=1e-15)
+
+
+@pytest.mark.parametrize("groups", [None, GROUPS])
+def test_matches_numpy_eigh_cold_and_warm(groups):
+    rng = np.random.default_rng(3)
+    H = _blocks(rng, groups=groups)
+    m = Mirror(41, 12, 1e-4, groups)
+    if m.lib is None:
+        pytest.skip("no C compiler")
+    np.testing.assert_allclose(m(H), mirror_eigh(H, 1e-4), atol=1e-10)
+    cold = m.sweeps
+    for _ in range(3):                      # slowly changing blocks: warm starts
+        H = H + 1e-3 * _blocks(rng, groups=groups)
+        np.testing.assert_allclose(m(H), mirror_eigh(H, 1e-4), atol=1e-10)
+    assert m.sweeps < cold                  # the warm start saves sweeps
+
+
+def test_result_is_positive_definite_and_symmetric():
+    rng = np.random.default_rng(4)
+    H = _blocks(rng, groups=GROUPS)
+    H[:, 0, 1] += 0.5                     # asymmetric input: its symmetric part is used
+    out = Mirror(41, 12, 1e-4, GROUPS)(H)
+    np.testing.assert_allclose(out, np.swapaxes(out, 1, 2), atol=1e-14)
+    assert np.linalg.eigvalsh(out).min() >= 1e-4 * (1 - 1e-8)
+
+
+def test_non_finite_block_raises():
+    m = Mirror(2, 3, 1e-4)
+    H = np.zeros((2, 3, 3))
+    H[1, 2, 2] = np.nan
+    with pytest.raises(np.linalg.LinAlgError):
+        m(H)
+
+
+def test_groups_must_partition():
+    with pytest.raises(ValueError, match="partition"):
+        Mirror(1, 3, 1e-4, [[0, 1], [1, 2]])
+
+
+def test_coupled_groups_are_the_connected_components():
+    P = np.eye(6, dtype=bool)
+    P[0, 4] = P[4, 0] = True
+    P[4, 5] = P[5, 4] = True
+    assert coupled_groups(P) == [[0, 4, 5], [1], [2], [3]]
+
+
+def test_library_compiles_where_a_compiler_is():
+    import shutil
+
+    if shutil.which("cc") or shutil.which("gcc"):
+        assert library() is not None
