@@ -217,3 +217,35 @@ def test_rti_mirrors_the_decoupled_blocks_of_the_stage_hessian(model):
     pl = MPCCPlanner(model, waypoint_path([[0, 0], [100, 0]]), 1.0, 0.25, MPCCSettings(
         size=ProblemSize(horizon=10, max_ships=1), backend="rti"))
     assert pl.backend._mirror.groups == [[0, 1, 6], [2, 3, 4, 5, 7, 8, 9, 10, 11]]
+
+
+def test_both_backends_take_the_least_violation_plan_when_the_hard_problem_has_none(model):
+    """A half-space x <= -2 m at stage 1, 0.25 s after x = 0 at 1 m/s, cannot hold: IPOPT
+    (like RTI's relaxed QP) solves the L1-softened problem instead of coasting on its
+    previous plan, and both give the same least-violation plan (status relaxed)."""
+    from seaway.planning.backends import IpoptBackend, WarmStart
+    from seaway.planning.rti import RTIBackend
+
+    prob = MPCCProblem(model, ProblemSize(horizon=10, max_ships=1), MPCCWeights())
+    N = prob.N
+    z0 = np.array([0, 0, 0, 1.0, 0, 0, 0])
+    lbw, ubw = prob.bounds(z0)
+    ref = np.zeros((4, N + 1))
+    ref[3] = 0.25 * np.arange(N + 1)                 # straight path along x
+    L = np.zeros((N, 1, 2))
+    lv = np.ones((N, 1))
+    L[0, 0] = [1.0, 0.0]
+    lv[0, 0] = -2.0                                  # x_1 <= -2
+    p = prob.parameters(np.zeros(3), 1.0, 1000.0, ref, L, lv)
+    Z = np.tile(z0, (N + 1, 1))
+    Z[:, 0] = Z[:, 6] = 0.25 * np.arange(N + 1)
+    warm = WarmStart(prob.pack(Z, np.zeros((N, 5))))
+    plans = {}
+    for b in (IpoptBackend(prob, relax=True), RTIBackend(prob)):
+        res = b.solve(p, lbw, ubw, warm)
+        assert res.status == SolveStatus.RELAXED, b.name
+        plans[b.name] = prob.unpack(res.w)[0]
+        assert plans[b.name][1, 0] > -2.0            # violated, least: not by jumping there
+    np.testing.assert_allclose(plans["ipopt"][:, :2], plans["rti"][:, :2], atol=0.02)
+    hard = IpoptBackend(prob).solve(p, lbw, ubw, warm)     # without relax: no plan
+    assert not hard.usable

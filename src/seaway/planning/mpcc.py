@@ -52,7 +52,7 @@ class MPCCSettings:
 def make_backend(name: str, prob: MPCCProblem, settings: MPCCSettings | None = None) -> Backend:
     cfg = settings or MPCCSettings()
     if name == "ipopt":
-        return IpoptBackend(prob)
+        return IpoptBackend(prob, relax=True)
     if name == "rti":
         return rti.RTIBackend(prob, iterations=cfg.rti_iterations, step_tol=cfg.rti_step_tol)
     raise ValueError(f"unknown MPCC backend '{name}' (ipopt, rti)")

@@ -32,7 +32,7 @@ import casadi as ca
 import numpy as np
 
 from seaway.codegen import QuietCOutput, compiled, interpreted
-from seaway.planning.backends import PlanResult, SolveStatus, WarmStart
+from seaway.planning.backends import RELAX_L1, RELAX_L2, PlanResult, SolveStatus, WarmStart
 from seaway.planning.hpipm_ocp import OcpQP, library
 from seaway.planning.mirror import Mirror, coupled_groups
 from seaway.planning.problem import HS, NA, NAZ, NZ, MPCCProblem
@@ -148,8 +148,8 @@ class RTIBackend:
 
     def __init__(self, prob: MPCCProblem, eps: float = 1e-4, first_iterations: int = 15,
                  first_tol: float = 1e-6, use_direct: bool = True,
-                 soft_l1: float = 0.0, soft_l2: float = 0.0, relax_l1: float = 3e3,
-                 relax_l2: float = 300.0, iterations: int = ITERATIONS,
+                 soft_l1: float = 0.0, soft_l2: float = 0.0, relax_l1: float = RELAX_L1,
+                 relax_l2: float = RELAX_L2, iterations: int = ITERATIONS,
                  step_tol: float = STEP_TOL) -> None:
         self.prob, self.eps = prob, eps
         self.iterations, self.step_tol = iterations, step_tol
