@@ -17,7 +17,6 @@ import numpy as np
 from seaway.codegen import casadi_solver_flags, compile_c
 
 _DP = ctypes.POINTER(ctypes.c_double)
-X0_NOT_FIXED = 100                 # csrc/ocp_qp.c's SEAWAY_X0_NOT_FIXED
 MODES = {"speed_abs": 0, "speed": 1, "balance": 2, "robust": 3}
 
 
@@ -43,9 +42,8 @@ def library() -> ctypes.CDLL | None:
 
 class OcpQP:
     """One QP structure: horizon N, nx states, nu inputs, ng general constraints on
-    x_k for k = 1..N, all inputs boxed, x_0 fixed (lbx0 = ubx0; eliminated in C);
-    soft_l1 > 0 softens the general constraints with an exact L1 penalty (see
-    csrc/ocp_qp.c)."""
+    x_k for k = 1..N, all inputs and x_0 boxed; soft_l1 > 0 softens the general
+    constraints with an exact L1 penalty (see csrc/ocp_qp.c)."""
 
     def __init__(self, N: int, nx: int, nu: int, ng: int, mode: str = "speed",
                  iter_max: int = 40, tol: float = 1e-6, soft_l1: float = 0.0,
@@ -87,8 +85,6 @@ class OcpQP:
         status = self.lib.seaway_ocp_solve(self._h, *[self._p(a) for a in arrs],
                                            self._p(self.x), self._p(self.u), self._p(self.pi),
                                            ctypes.byref(self._iter), ctypes.byref(self._slack))
-        if status == X0_NOT_FIXED:
-            raise ValueError("OcpQP: x_0 must be fixed (lbx0 == ubx0)")
         self.iterations = int(self._iter.value)
         self.max_slack = float(self._slack.value)
         return int(status)

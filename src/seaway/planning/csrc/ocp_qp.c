@@ -4,9 +4,8 @@
  * every solve only copies numbers into the existing HPIPM structures, so no memory
  * is allocated per solve. Stage k: variables (u_k, x_k), dynamics
  * x_{k+1} = A_k x_k + B_k u_k + b_k, cost 1/2 [u;x]' [R S; S' Q] [u;x] + r'u + q'x,
- * box bounds on all of u_k (k < N), x_0 fixed (lbx0 = ubx0, eliminated from the QP:
- * fewer inequalities for the interior point method), general constraints
- * lg <= C_k x_k <= ug (ng_0 = 0). With soft_l1 > 0 the general constraints are softened with slacks s >= 0,
+ * box bounds on all of u_k (k < N) and on x_0, general constraints lg <= C_k x_k <= ug
+ * (ng_0 = 0). With soft_l1 > 0 the general constraints are softened with slacks s >= 0,
  * C_k x_k <= ug + s, costing soft_l1 * s + soft_l2 / 2 * s^2: an exact penalty, so the
  * solution is the hard one whenever that exists and soft_l1 exceeds its multipliers,
  * and the least violation otherwise. Matrices are column-major. Compiled with the HPIPM and BLASFEO that
@@ -20,11 +19,9 @@
 #include <hpipm_d_ocp_qp_ipm.h>
 #include <hpipm_d_ocp_qp_sol.h>
 
-#define SEAWAY_X0_NOT_FIXED 100   /* returned when lbx0 != ubx0 */
-
 typedef struct {
     int N, nx, nu, ng, soft;
-    double *slack_buf, *b0, *r0;
+    double *slack_buf;
     struct d_ocp_qp_dim dim;
     struct d_ocp_qp qp;
     struct d_ocp_qp_sol sol;
@@ -44,14 +41,13 @@ void *seaway_ocp_create(int N, int nx, int nu, int ng, int mode, int iter_max, d
     s->nbxv = calloc(N + 1, sizeof(int)); s->nbuv = calloc(N + 1, sizeof(int));
     s->ngv = calloc(N + 1, sizeof(int)); s->nsv = calloc(N + 1, sizeof(int));
     for (int k = 0; k <= N; ++k) {
-        s->nxv[k] = k == 0 ? 0 : nx;      /* x_0 is fixed: eliminated, see solve */
+        s->nxv[k] = nx;
         s->nuv[k] = k < N ? nu : 0;
-        s->nbxv[k] = 0;
+        s->nbxv[k] = k == 0 ? nx : 0;
         s->nbuv[k] = k < N ? nu : 0;
         s->ngv[k] = k == 0 ? 0 : ng;
         s->nsv[k] = (s->soft && k > 0) ? ng : 0;
     }
-    s->b0 = calloc(nx, sizeof(double)); s->r0 = calloc(nu, sizeof(double));
     s->idxbx = calloc(nx, sizeof(int));
     s->idxbu = calloc(nu, sizeof(int));
     for (int i = 0; i < nx; ++i) s->idxbx[i] = i;
@@ -98,7 +94,6 @@ void seaway_ocp_free(void *h) {
     free(s->mem_dim); free(s->mem_qp); free(s->mem_sol); free(s->mem_arg); free(s->mem_ws);
     free(s->nxv); free(s->nuv); free(s->nbxv); free(s->nbuv); free(s->ngv); free(s->nsv);
     free(s->idxbx); free(s->idxbu); free(s->slack_buf);
-    free(s->b0); free(s->r0);
     free(s);
 }
 
@@ -106,43 +101,31 @@ void seaway_ocp_free(void *h) {
  * S (N, nu*nx), R (N, nu*nu), q (N+1, nx), r (N, nu), lbu/ubu (N, nu), lbx0/ubx0 (nx),
  * C (N, ng*nx) for stages 1..N, lg/ug (N, ng). Outputs: x (N+1, nx), u (N, nu),
  * pi (N, nx), *max_slack the largest constraint violation the slacks took up.
- * Returns HPIPM's status (0 = solved), or SEAWAY_X0_NOT_FIXED; *iter gets the
- * iteration count. */
+ * Returns HPIPM's status (0 = solved); *iter gets the iteration count. */
 int seaway_ocp_solve(void *h, double *A, double *B, double *b, double *Q, double *S,
                      double *R, double *q, double *r, double *lbu, double *ubu,
                      double *lbx0, double *ubx0, double *C, double *lg, double *ug,
                      double *x, double *u, double *pi, int *iter, double *max_slack) {
     seaway_ocp *s = h;
     int N = s->N, nx = s->nx, nu = s->nu, ng = s->ng;
-    for (int i = 0; i < nx; ++i)
-        if (lbx0[i] != ubx0[i]) return SEAWAY_X0_NOT_FIXED;
-    /* x_0 = lbx0 (= ubx0) is eliminated: b_0 + A_0 x_0 and r_0 + S_0 x_0 */
-    double *b0 = s->b0, *r0 = s->r0;
-    for (int i = 0; i < nx; ++i) {
-        b0[i] = b[i];
-        for (int j = 0; j < nx; ++j) b0[i] += A[i + j * nx] * lbx0[j];
-    }
-    for (int i = 0; i < nu; ++i) {
-        r0[i] = r[i];
-        for (int j = 0; j < nx; ++j) r0[i] += S[i + j * nu] * lbx0[j];
-    }
     for (int k = 0; k < N; ++k) {
-        if (k > 0) {
-            d_ocp_qp_set_A(k, A + k * nx * nx, &s->qp);
-            d_ocp_qp_set_S(k, S + k * nu * nx, &s->qp);
-        }
+        d_ocp_qp_set_A(k, A + k * nx * nx, &s->qp);
         d_ocp_qp_set_B(k, B + k * nx * nu, &s->qp);
-        d_ocp_qp_set_b(k, k > 0 ? b + k * nx : b0, &s->qp);
+        d_ocp_qp_set_b(k, b + k * nx, &s->qp);
+        d_ocp_qp_set_S(k, S + k * nu * nx, &s->qp);
         d_ocp_qp_set_R(k, R + k * nu * nu, &s->qp);
-        d_ocp_qp_set_r(k, k > 0 ? r + k * nu : r0, &s->qp);
+        d_ocp_qp_set_r(k, r + k * nu, &s->qp);
         d_ocp_qp_set_idxbu(k, s->idxbu, &s->qp);
         d_ocp_qp_set_lbu(k, lbu + k * nu, &s->qp);
         d_ocp_qp_set_ubu(k, ubu + k * nu, &s->qp);
     }
-    for (int k = 1; k <= N; ++k) {
+    for (int k = 0; k <= N; ++k) {
         d_ocp_qp_set_Q(k, Q + k * nx * nx, &s->qp);
         d_ocp_qp_set_q(k, q + k * nx, &s->qp);
     }
+    d_ocp_qp_set_idxbx(0, s->idxbx, &s->qp);
+    d_ocp_qp_set_lbx(0, lbx0, &s->qp);
+    d_ocp_qp_set_ubx(0, ubx0, &s->qp);
     if (ng > 0) {
         double *zeros = calloc(ng * nu, sizeof(double));
         for (int k = 1; k < N; ++k) d_ocp_qp_set_D(k, zeros, &s->qp);
@@ -157,8 +140,7 @@ int seaway_ocp_solve(void *h, double *A, double *B, double *b, double *Q, double
     int status = 0;
     d_ocp_qp_ipm_get_status(&s->ws, &status);
     d_ocp_qp_ipm_get_iter(&s->ws, iter);
-    for (int i = 0; i < nx; ++i) x[i] = lbx0[i];
-    for (int k = 1; k <= N; ++k) d_ocp_qp_sol_get_x(k, &s->sol, x + k * nx);
+    for (int k = 0; k <= N; ++k) d_ocp_qp_sol_get_x(k, &s->sol, x + k * nx);
     for (int k = 0; k < N; ++k) {
         d_ocp_qp_sol_get_u(k, &s->sol, u + k * nu);
         d_ocp_qp_sol_get_pi(k, &s->sol, pi + k * nx);
