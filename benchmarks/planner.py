@@ -129,6 +129,32 @@ def _failing(row: dict) -> str:
     return "; ".join(bad) or "–"
 
 
+CHECK_LABELS = {"head_on_starboard": "starboard", "head_on_no_port": "no-port",
+                "head_on_port_to_port": "port-to-port", "crossing_astern": "astern",
+                "overtaking_passing_distance": "passing",
+                "emergency_no_port_turn": "EM no-port", "stand_on_course": "SO course",
+                "stand_on_speed": "SO speed", "rule_8b_apparent": "8.b"}
+
+
+def verdicts(path: str, backend: str = "rti") -> str:
+    """The per-ship verdict table of docs/colregs.md from a bench/planner.json."""
+    d = json.loads(Path(path).read_text())
+    lines = ["| scenario | ship | situation | hull clearance (m) | checks | verdict |",
+             "|---|---|---|---|---|---|"]
+    for o in d["outcomes"]:
+        if o["backend"] != backend or not o.get("compliance"):
+            continue
+        for ship, v in o["compliance"]["ships"].items():
+            checks = v["checks"]
+            shown = [f"{label} {checks[k]['value']:.2f} {'✓' if checks[k]['passed'] else '✗'}"
+                     for k, label in CHECK_LABELS.items()
+                     if k in checks and checks[k]["passed"] is not None]
+            hull = checks["clearance"]["value"]
+            lines.append(f"| {o['scenario']} | {ship} | {v['situation']} | {hull:.2f} | "
+                         f"{'; '.join(shown) or '–'} | {'pass' if v['passed'] else 'FAIL'} |")
+    return "\n".join(lines)
+
+
 def tables(path: str) -> str:
     """The two Markdown tables of docs/planner.md from a bench/planner.json."""
     d = json.loads(Path(path).read_text())
@@ -169,6 +195,8 @@ def main(argv: list[str] | None = None) -> None:
     args = ap.parse_args(argv)
     if args.tables:
         print(tables(args.out))
+        print()
+        print(verdicts(args.out))
         return
     if args.outcomes_only:
         old = json.loads(Path(args.out).read_text())

@@ -249,3 +249,35 @@ def test_both_backends_take_the_least_violation_plan_when_the_hard_problem_has_n
     np.testing.assert_allclose(plans["ipopt"][:, :2], plans["rti"][:, :2], atol=0.02)
     hard = IpoptBackend(prob).solve(p, lbw, ubw, warm)     # without relax: no plan
     assert not hard.usable
+
+
+def test_rti_iterates_past_the_cap_while_the_first_input_misses_the_plan(model):
+    """A warm step at its iteration cap whose first stage is still off the dynamics
+    (|F(z0, u0) - z1| > gap_tol, after a relaxed step say: the applied input would not
+    do what the plan says) iterates on like a cold step; with gap_tol = inf it stops."""
+    from seaway.planning.backends import WarmStart
+    from seaway.planning.rti import RTIBackend
+
+    prob = MPCCProblem(model, ProblemSize(horizon=10, max_ships=1), MPCCWeights())
+    N = prob.N
+    z0 = np.array([0, 0, 0, 1.0, 0, 0, 0])
+    lbw, ubw = prob.bounds(z0)
+    ref = np.zeros((4, N + 1))
+    ref[3] = 0.25 * np.arange(N + 1)
+    p = prob.parameters(np.zeros(3), 1.0, 1000.0, ref, np.zeros((N, 1, 2)), np.ones((N, 1)))
+    Z = np.tile(z0, (N + 1, 1))
+    Z[:, 0] = Z[:, 6] = 0.25 * np.arange(N + 1)
+    iters = {}
+    for tol in (math.inf, 0.05):
+        b = RTIBackend(prob, iterations=1, gap_tol=tol)
+        first = b.solve(p, lbw, ubw, WarmStart(prob.pack(Z, np.zeros((N, 5)))))
+        Zc, Uc = prob.unpack(first.w)
+        assert b.first_gap(first.w, p) < 1e-6            # converged: on the dynamics
+        bad = Zc.copy()
+        bad[1:, 2] += 0.3                                 # the plan says: turned 17 deg
+        assert b.first_gap(prob.pack(bad, Uc), p) == pytest.approx(0.3)
+        b.first_gap = lambda w, p: 1.0                    # as if the input still missed
+        res = b.solve(p, lbw, ubw, WarmStart(prob.pack(bad, Uc), lam_g=first.lam_g))
+        assert res.status == SolveStatus.OK
+        iters[tol] = res.iterations
+    assert iters[math.inf] == 1 and iters[0.05] > 1

@@ -46,6 +46,9 @@ _TRI_IN, _TRI_JN = np.tril_indices(NZ)     # ... of the terminal block
 # six-ship scenario; a hard QP still unsolved after 25 is taken as infeasible
 # per-step iteration cap and pose tolerance (m, rad) of warm solves (module docstring)
 ITERATIONS, STEP_TOL = 4, 0.005
+# a warm step that reaches its iteration cap with a first-stage dynamics gap above this
+# (m, rad, m/s, rad/s; RTIBackend.first_gap) iterates on, up to the cold start's count
+GAP_TOL = 0.05
 HPIPM_OPTIONS = {"mode": "speed", "iter_max": 25, "res_g_max": 1e-6, "res_b_max": 1e-6,
                  "res_d_max": 1e-6, "res_m_max": 1e-6}
 
@@ -150,8 +153,9 @@ class RTIBackend:
                  first_tol: float = 1e-6, use_direct: bool = True,
                  soft_l1: float = 0.0, soft_l2: float = 0.0, relax_l1: float = RELAX_L1,
                  relax_l2: float = RELAX_L2, iterations: int = ITERATIONS,
-                 step_tol: float = STEP_TOL) -> None:
+                 step_tol: float = STEP_TOL, gap_tol: float = GAP_TOL) -> None:
         self.prob, self.eps = prob, eps
+        self.gap_tol = gap_tol
         self.iterations, self.step_tol = iterations, step_tol
         self.soft_l1, self.soft_l2 = soft_l1, soft_l2
         self.relax_l1, self.relax_l2 = relax_l1, relax_l2
@@ -318,6 +322,13 @@ class RTIBackend:
         dw = np.concatenate([np.hstack([qp.x[:N], qp.u]).reshape(-1), qp.x[N]])
         return dw, self._pi_sign * qp.pi.reshape(-1), np.zeros((N, mq))
 
+    def first_gap(self, w: np.ndarray, p: np.ndarray) -> float:
+        """max |F(z_0, u_0) - z_1|: how far the plan's first stage is from what its first
+        input does (m, rad, m/s, rad/s)."""
+        theta = p[self.prob.p_slices["theta"]]
+        z1 = np.asarray(self.prob.stage_dynamics(w[:NZ], w[NZ:NB], theta)).ravel()
+        return float(np.max(np.abs(z1 - w[NB:NB + NZ])))
+
     def _step_size(self, dw: np.ndarray, cold: bool) -> float:
         """Convergence measure: the whole step when cold, else how far the planned poses
         (x, y in m, psi in rad) moved, the part that decides clearance and path error."""
@@ -344,7 +355,8 @@ class RTIBackend:
         viol, cost = float("inf"), float("inf")
         lam_x = warm.lam_x
         done = 0
-        for _ in range(iters):
+        cap = iters
+        while done < cap:
             done += 1
             # a later iteration of a warm step that finds the hard QP infeasible stops
             # there, keeping the previous iterate, rather than solving the relaxed QP too
@@ -367,6 +379,10 @@ class RTIBackend:
                 # the hard problem has no solution: one least-violation QP per step, as
                 # iterating the L1-penalized problem only trades violations differently
                 break
+            if done == cap and not cold and self.first_gap(w, p) > self.gap_tol:
+                # the first input would not do what the plan says (the iterate is still far
+                # from the dynamics, after a relaxed step say): iterate as a cold step
+                cap = max(cap, self.first_iterations)
         self._first = self._first and status is not SolveStatus.OK
         self._failed_last = status is not SolveStatus.OK
         if status is SolveStatus.OK and self.relaxed:
