@@ -118,6 +118,16 @@ class IpoptBackend:
         self._relaxing = False
         return res
 
+    @staticmethod
+    def _call(solver: ca.Function, args: dict) -> tuple[dict | None, float]:
+        """One IPOPT call: its solution (None if it raised) and its time in ms."""
+        t0 = time.perf_counter()
+        try:
+            sol = solver(**args)
+        except RuntimeError:
+            sol = None
+        return sol, (time.perf_counter() - t0) * 1e3
+
     def _relaxed(self) -> ca.Function:
         """The NLP with slacks s >= 0 on the half-space rows: g_hs - s <= 0, costing
         RELAX_L1 s + RELAX_L2 / 2 s^2 (built on first use)."""
@@ -141,14 +151,11 @@ class IpoptBackend:
                 "lbg": prob.lbg, "ubg": prob.ubg}
         if warm.lam_g is not None:
             args["lam_g0"] = warm.lam_g
-        t0 = time.perf_counter()
         solver = self._relaxed()
-        try:
-            sol = solver(**args)
-        except RuntimeError:
-            return PlanResult(SolveStatus.FAILED, warm.w, None, None, float("inf"),
-                              (time.perf_counter() - t0) * 1e3, 0, float("inf"))
-        ms = (time.perf_counter() - t0) * 1e3
+        sol, ms = self._call(solver, args)
+        if sol is None:
+            return PlanResult(SolveStatus.FAILED, warm.w, None, None, float("inf"), ms, 0,
+                              float("inf"))
         st = solver.stats()
         x = np.asarray(sol["x"]).ravel()
         w, slack = x[:prob.n_w], x[prob.n_w:]
@@ -177,13 +184,10 @@ class IpoptBackend:
             args["lam_g0"] = warm.lam_g
         if warm.lam_x is not None:
             args["lam_x0"] = warm.lam_x
-        t0 = time.perf_counter()
-        try:
-            sol = self.solver(**args)
-        except RuntimeError:
-            return PlanResult(SolveStatus.FAILED, warm.w, None, None, float("inf"),
-                              (time.perf_counter() - t0) * 1e3, 0, float("inf"))
-        ms = (time.perf_counter() - t0) * 1e3
+        sol, ms = self._call(self.solver, args)
+        if sol is None:
+            return PlanResult(SolveStatus.FAILED, warm.w, None, None, float("inf"), ms, 0,
+                              float("inf"))
         st = self.solver.stats()
         w = np.asarray(sol["x"]).ravel()
         g = np.asarray(sol["g"]).ravel()

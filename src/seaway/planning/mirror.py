@@ -13,6 +13,7 @@ import functools
 from importlib import resources
 
 import numpy as np
+from scipy.sparse.csgraph import connected_components
 
 from seaway.codegen import compile_c
 
@@ -89,20 +90,8 @@ class Mirror:
 
 def coupled_groups(pattern: np.ndarray) -> list[list[int]]:
     """The connected components of a symmetric structural pattern (n x n, nonzero =
-    coupled): index groups with no entries between them."""
-    n = pattern.shape[0]
-    seen, groups = [False] * n, []
-    for i0 in range(n):
-        if seen[i0]:
-            continue
-        stack, comp = [i0], []
-        seen[i0] = True
-        while stack:
-            i = stack.pop()
-            comp.append(i)
-            for j in np.flatnonzero(pattern[i]):
-                if not seen[j]:
-                    seen[j] = True
-                    stack.append(int(j))
-        groups.append(sorted(comp))
-    return groups
+    coupled): index groups with no entries between them, each sorted, ordered by
+    their first index."""
+    _, labels = connected_components(np.asarray(pattern != 0, dtype=np.int8), directed=False)
+    groups = [np.flatnonzero(labels == c).tolist() for c in range(labels.max() + 1)]
+    return sorted(groups)
