@@ -7,9 +7,9 @@
 # takes long at 0.5 m/s relative speed) put it a few seconds behind that schedule,
 # and its emergency for OV6 costs more, so the two non-compliant ships are placed on
 # collision courses with where the MPCC planner's ASV is then (x = 100 m at
-# t = 103 s, x = 128 m at t = 141.7 s; measured with the heading floors on). The LOS
-# baseline, which does not slow down, meets them at other times and may pass them
-# far off.
+# t = 103 s; x = 145 m at t = 152.8 s, after the head-on with OV4, measured on both
+# backends with OV5 left out). The LOS baseline, which does not slow down, meets them
+# at other times and may pass them far off.
 schema_version: 1
 name: six_ship_encounter
 description: Overtaking, two starboard crossings, a head-on and two non-compliant port crossings.
@@ -42,8 +42,8 @@ obstacles:
     start: {x: 260.0, y: 0.0, psi_deg: 180.0}
     speed: 1.0
     behaviour: {type: constant_velocity}
-  - name: OV5            # from port, non-compliant; crosses x = 128 m at t = 141.7 s
-    start: {x: 128.0, y: -127.5, psi_deg: 90.0}
+  - name: OV5            # from port, non-compliant; crosses x = 145 m at t = 152.8 s
+    start: {x: 145.0, y: -137.5, psi_deg: 90.0}
     speed: 0.9
     behaviour: {type: non_compliant}
 faults: []

@@ -219,13 +219,9 @@ def test_rti_mirrors_the_decoupled_blocks_of_the_stage_hessian(model):
     assert pl.backend._mirror.groups == [[0, 1, 6], [2, 3, 4, 5, 7, 8, 9, 10, 11]]
 
 
-def test_both_backends_take_the_least_violation_plan_when_the_hard_problem_has_none(model):
-    """A half-space x <= -2 m at stage 1, 0.25 s after x = 0 at 1 m/s, cannot hold: IPOPT
-    (like RTI's relaxed QP) solves the L1-softened problem instead of coasting on its
-    previous plan, and both give the same least-violation plan (status relaxed)."""
-    from seaway.planning.backends import IpoptBackend, WarmStart
-    from seaway.planning.rti import RTIBackend
-
+def _infeasible_at_stage_1(model):
+    """A 10-stage problem along x from x = 0 at 1 m/s whose half-space x_1 <= -2 m cannot
+    hold; returns (problem, parameters, bounds, straight-ahead plan)."""
     prob = MPCCProblem(model, ProblemSize(horizon=10, max_ships=1), MPCCWeights())
     N = prob.N
     z0 = np.array([0, 0, 0, 1.0, 0, 0, 0])
@@ -239,6 +235,18 @@ def test_both_backends_take_the_least_violation_plan_when_the_hard_problem_has_n
     p = prob.parameters(np.zeros(3), 1.0, 1000.0, ref, L, lv)
     Z = np.tile(z0, (N + 1, 1))
     Z[:, 0] = Z[:, 6] = 0.25 * np.arange(N + 1)
+    return prob, p, lbw, ubw, Z
+
+
+def test_both_backends_take_the_least_violation_plan_when_the_hard_problem_has_none(model):
+    """A half-space x <= -2 m at stage 1, 0.25 s after x = 0 at 1 m/s, cannot hold: IPOPT
+    (like RTI's relaxed QP) solves the L1-softened problem instead of coasting on its
+    previous plan, and both give the same least-violation plan (status relaxed)."""
+    from seaway.planning.backends import IpoptBackend, WarmStart
+    from seaway.planning.rti import RTIBackend
+
+    prob, p, lbw, ubw, Z = _infeasible_at_stage_1(model)
+    N = prob.N
     warm = WarmStart(prob.pack(Z, np.zeros((N, 5))))
     plans = {}
     for b in (IpoptBackend(prob, relax=True), RTIBackend(prob)):
@@ -249,6 +257,26 @@ def test_both_backends_take_the_least_violation_plan_when_the_hard_problem_has_n
     np.testing.assert_allclose(plans["ipopt"][:, :2], plans["rti"][:, :2], atol=0.02)
     hard = IpoptBackend(prob).solve(p, lbw, ubw, warm)     # without relax: no plan
     assert not hard.usable
+
+
+def test_rti_iterates_a_relaxed_warm_step_to_the_least_violation_plan(model):
+    """A warm step whose QP is relaxed (x_1 <= -2 m cannot hold) iterates like any warm
+    step, back towards the converged least-violation plan of the cold solve, instead of
+    applying its first relaxed QP's plan."""
+    from seaway.planning.backends import WarmStart
+    from seaway.planning.rti import RTIBackend
+
+    prob, p, lbw, ubw, Z = _infeasible_at_stage_1(model)
+    N = prob.N
+    b = RTIBackend(prob)
+    cold = b.solve(p, lbw, ubw, WarmStart(prob.pack(Z, np.zeros((N, 5)))))
+    assert cold.status == SolveStatus.RELAXED
+    Zc, Uc = prob.unpack(cold.w)
+    off = Zc.copy()
+    off[2:, 1] += 0.5                                # the warm plan 0.5 m to the side
+    res = b.solve(p, lbw, ubw, WarmStart(prob.pack(off, Uc), lam_g=cold.lam_g))
+    assert res.status == SolveStatus.RELAXED and res.iterations > 1
+    np.testing.assert_allclose(prob.unpack(res.w)[0][:, :2], Zc[:, :2], atol=0.01)
 
 
 def test_rti_iterates_past_the_cap_while_the_first_input_misses_the_plan(model):

@@ -20,8 +20,10 @@ step is far from the optimum). Later solves run one iteration, and a few more
 (``iterations`` in all) only while an iteration still moves the planned poses
 by more than ``step_tol`` (metres in x, y; radians in psi): that happens when a
 ship's constraint appears or is released, where a single iteration lags the
-converged plan by about half a second. The cap is an iteration count, not a
-time budget, so that runs stay reproducible on any machine.
+converged plan by about half a second. A step whose QP is relaxed (the hard
+problem has no solution) iterates the same way, on the least-violation QP. The cap
+is an iteration count, not a time budget, so that runs stay reproducible on any
+machine.
 """
 
 from __future__ import annotations
@@ -374,10 +376,6 @@ class RTIBackend:
             lam_dyn = lam_g[:prob.n_dyn]
             status = SolveStatus.OK
             if iters > 1 and self._step_size(dw, cold) < tol:
-                break
-            if not cold and self.relaxed:
-                # the hard problem has no solution: one least-violation QP per step, as
-                # iterating the L1-penalized problem only trades violations differently
                 break
             if done == cap and not cold and self.first_gap(w, p) > self.gap_tol:
                 # the first input would not do what the plan says (the iterate is still far
