@@ -309,3 +309,29 @@ def test_rti_iterates_past_the_cap_while_the_first_input_misses_the_plan(model):
         assert res.status == SolveStatus.OK
         iters[tol] = res.iterations
     assert iters[math.inf] == 1 and iters[0.05] > 1
+
+
+def test_rti_steps_leave_no_cyclic_garbage(model):
+    """Steps of the RTI planner (stage functions, mirroring, the HPIPM binding) create no
+    reference cycles: their garbage once set off 40 ms garbage-collector passes inside
+    solves (ndarray.ctypes.data_as makes a cycle per call)."""
+    import gc
+
+    path = waypoint_path([[0, 0], [100, 0]])
+    ship = ObstacleState("OV", 18.0, 3.0, -math.pi / 2 - 0.3, 1.0, 1.25, 0.29)
+    pl = MPCCPlanner(model, path, 1.0, 0.25, MPCCSettings(
+        size=ProblemSize(horizon=20, max_ships=2), backend="rti"))
+    if not pl.backend.direct:
+        pytest.skip("no C compiler: the binding is not available")
+    pl.step(_obs(0.0, [0, 0, 0.05, 0.9, 0, 0], [ship]))        # builds what is cached
+    gc.collect()
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        for k in range(1, 6):
+            out = pl.step(_obs(0.25 * k, [0.25 * k, 0, 0.05, 0.9, 0, 0], [ship]))
+            assert out.status == "ok"
+        assert gc.collect() == 0
+    finally:
+        if was:
+            gc.enable()

@@ -29,7 +29,9 @@ def _library() -> ctypes.CDLL | None:
     lib.seaway_ocp_create.argtypes = [ctypes.c_int] * 6 + [ctypes.c_double] * 3
     lib.seaway_ocp_free.argtypes = [ctypes.c_void_p]
     lib.seaway_ocp_solve.restype = ctypes.c_int
-    lib.seaway_ocp_solve.argtypes = [ctypes.c_void_p] + [_DP] * 18 + [
+    # buffers go by address (ints): ndarray.ctypes.data_as makes a reference cycle per
+    # call, whose garbage set off 40 ms garbage-collector passes inside solves
+    lib.seaway_ocp_solve.argtypes = [ctypes.c_void_p] * 19 + [
         ctypes.POINTER(ctypes.c_int), _DP]
     return lib
 
@@ -59,6 +61,7 @@ class OcpQP:
         self.x = np.zeros((N + 1, nx))
         self.u = np.zeros((N, nu))
         self.pi = np.zeros((N, nx))
+        self._out = [a.ctypes.data for a in (self.x, self.u, self.pi)]
         self.iterations = 0
         self._iter = ctypes.c_int(0)
         self._empty = np.zeros(1)
@@ -69,10 +72,6 @@ class OcpQP:
             self.lib.seaway_ocp_free(h)
             self._h = None
 
-    @staticmethod
-    def _p(a: np.ndarray):
-        return a.ctypes.data_as(_DP)
-
     def solve(self, A, B, b, Q, S, R, q, r, lbu, ubu, lbx0, ubx0, C, lg, ug) -> int:
         """All arrays C-contiguous float64, stacked per stage, each stage's matrix in
         column-major order (see csrc/ocp_qp.c). Returns HPIPM's status (0 = solved)."""
@@ -82,8 +81,8 @@ class OcpQP:
             arrs += [np.ascontiguousarray(a, dtype=float) for a in (C, lg, ug)]
         else:
             arrs += [self._empty] * 3
-        status = self.lib.seaway_ocp_solve(self._h, *[self._p(a) for a in arrs],
-                                           self._p(self.x), self._p(self.u), self._p(self.pi),
+        status = self.lib.seaway_ocp_solve(self._h, *[a.ctypes.data for a in arrs],
+                                           self._out[0], self._out[1], self._out[2],
                                            ctypes.byref(self._iter), ctypes.byref(self._slack))
         self.iterations = int(self._iter.value)
         self.max_slack = float(self._slack.value)

@@ -41,7 +41,8 @@ def _library() -> ctypes.CDLL | None:
     lib.seaway_tree_branch_slack.restype = ctypes.c_double
     lib.seaway_tree_branch_slack.argtypes = [ctypes.c_void_p, ctypes.c_int]
     lib.seaway_tree_solve.restype = ctypes.c_int
-    lib.seaway_tree_solve.argtypes = [ctypes.c_void_p] + [_DP] * 33 + [_IP, _DP]
+    # arrays go by address (ints): ndarray.ctypes.data_as makes a reference cycle per call
+    lib.seaway_tree_solve.argtypes = [ctypes.c_void_p] * 34 + [_IP, _DP]
     return lib
 
 
@@ -158,9 +159,8 @@ class TreeQP:
                 a = np.zeros(1)
             arrs.append(a)
         status = self.lib.seaway_tree_solve(
-            self._h, *[a.ctypes.data_as(_DP) for a in arrs],
-            self.u0.ctypes.data_as(_DP), self.x.ctypes.data_as(_DP),
-            self.u.ctypes.data_as(_DP), ctypes.byref(self._iter), ctypes.byref(self._slack))
+            self._h, *[a.ctypes.data for a in arrs], self.u0.ctypes.data, self.x.ctypes.data,
+            self.u.ctypes.data, ctypes.byref(self._iter), ctypes.byref(self._slack))
         self.iterations = int(self._iter.value)
         self.max_slack = float(self._slack.value)
         return int(status)

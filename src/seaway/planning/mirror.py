@@ -17,8 +17,6 @@ from scipy.sparse.csgraph import connected_components
 
 from seaway.codegen import compile_c
 
-_DP = ctypes.POINTER(ctypes.c_double)
-
 
 @functools.cache
 def library() -> ctypes.CDLL | None:
@@ -28,9 +26,10 @@ def library() -> ctypes.CDLL | None:
     if lib is None:
         return None
     lib.seaway_mirror.restype = ctypes.c_int
-    ip = ctypes.POINTER(ctypes.c_int)
-    lib.seaway_mirror.argtypes = [ctypes.c_int, ctypes.c_int, _DP, _DP, ctypes.c_double,
-                                  ctypes.c_int, _DP, ctypes.c_int, ip, ip]
+    # arrays go by address (ints): ndarray.ctypes.data_as makes a reference cycle per call
+    vp = ctypes.c_void_p
+    lib.seaway_mirror.argtypes = [ctypes.c_int, ctypes.c_int, vp, vp, ctypes.c_double,
+                                  ctypes.c_int, vp, ctypes.c_int, vp, vp]
     return lib
 
 
@@ -74,12 +73,10 @@ class Mirror:
                 out[ix] = mirror_eigh(H[ix], self.eps)
             return out
         h = np.ascontiguousarray(H, dtype=float)
-        ip = ctypes.POINTER(ctypes.c_int)
-        sw = self.lib.seaway_mirror(self.nblk, self.n, h.ctypes.data_as(_DP),
-                                    self._v.ctypes.data_as(_DP), self.eps, int(self._warm),
-                                    self._out.ctypes.data_as(_DP), len(self.groups),
-                                    self._gsize.ctypes.data_as(ip),
-                                    self._gidx.ctypes.data_as(ip))
+        sw = self.lib.seaway_mirror(self.nblk, self.n, h.ctypes.data, self._v.ctypes.data,
+                                    self.eps, int(self._warm), self._out.ctypes.data,
+                                    len(self.groups), self._gsize.ctypes.data,
+                                    self._gidx.ctypes.data)
         if sw < 0:
             self._warm = False
             raise np.linalg.LinAlgError("Hessian block not finite or Jacobi did not converge")

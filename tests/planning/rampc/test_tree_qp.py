@@ -126,3 +126,22 @@ def test_data_of_the_wrong_size_is_refused_before_it_reaches_c():
     qp = TreeQP(MD, N, NX0, NU0, NG0, NX, NUB, NG + 2, [2])
     with pytest.raises(ValueError, match="C has shape"):
         qp.solve(**d)
+
+
+def test_solves_leave_no_cyclic_garbage():
+    """Buffers go to C by address: no reference cycle per solve (ndarray.ctypes.data_as
+    makes one, and their garbage sets off long garbage-collector passes)."""
+    import gc
+
+    d = _data(np.random.default_rng(0))
+    qp = TreeQP(MD, N, NX0, NU0, NG0, NX, NUB, NG, [2], mode="robust", iter_max=100,
+                tol=1e-10)
+    qp.solve(**d)
+    gc.collect()
+    gc.disable()
+    try:
+        for _ in range(5):
+            qp.solve(**d)
+        assert gc.collect() == 0
+    finally:
+        gc.enable()
