@@ -279,6 +279,39 @@ def test_rti_iterates_a_relaxed_warm_step_to_the_least_violation_plan(model):
     np.testing.assert_allclose(prob.unpack(res.w)[0][:, :2], Zc[:, :2], atol=0.01)
 
 
+def test_rti_steps_after_a_relaxed_one_iterate_until_converged(model):
+    """A relaxed step's plan can be far from the next step's converged one (here the warm
+    plan is 0.5 m to the side and turned 17 degrees, and the half-space x_1 <= -2 m goes
+    away): the steps after a relaxed step iterate past the cap until one converges within
+    it, where a backend with no relaxed step behind it stops at the cap."""
+    from seaway.planning.backends import WarmStart
+    from seaway.planning.rti import RTIBackend
+
+    prob, p_bad, lbw, ubw, Z = _infeasible_at_stage_1(model)
+    N = prob.N
+    p_ok = p_bad.copy()
+    p_ok[prob.p_slices["hs"]] = 0.0                  # the half-space released
+    start = WarmStart(prob.pack(Z, np.zeros((N, 5))))
+    ref = RTIBackend(prob).solve(p_ok, lbw, ubw, start)      # converged, cold
+    Zc, Uc = prob.unpack(ref.w)
+    off = Zc.copy()
+    off[2:, 1] += 0.5
+    off[2:, 2] += 0.3                                # and turned 17 degrees
+    plans, iters = {}, {}
+    for name, bad_first in (("after relaxed", True), ("no history", False)):
+        b = RTIBackend(prob, iterations=1, gap_tol=math.inf)
+        first = b.solve(p_bad if bad_first else p_ok, lbw, ubw, start)
+        assert first.status == (SolveStatus.RELAXED if bad_first else SolveStatus.OK)
+        res = b.solve(p_ok, lbw, ubw, WarmStart(prob.pack(off, Uc), lam_g=ref.lam_g))
+        assert res.status == SolveStatus.OK
+        plans[name], iters[name] = prob.unpack(res.w)[0][:, :2], res.iterations
+        again = b.solve(p_ok, lbw, ubw, WarmStart(res.w, lam_g=res.lam_g))
+        assert again.iterations == 1                 # converged within the cap: caught up
+    assert iters["no history"] == 1 and iters["after relaxed"] > 1
+    err = {k: np.abs(v - Zc[:, :2]).max() for k, v in plans.items()}
+    assert err["after relaxed"] < 0.01 < err["no history"]
+
+
 def test_rti_iterates_past_the_cap_while_the_first_input_misses_the_plan(model):
     """A warm step at its iteration cap whose first stage is still off the dynamics
     (|F(z0, u0) - z1| > gap_tol, after a relaxed step say: the applied input would not

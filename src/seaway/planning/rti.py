@@ -21,9 +21,11 @@ step is far from the optimum). Later solves run one iteration, and a few more
 by more than ``step_tol`` (metres in x, y; radians in psi): that happens when a
 ship's constraint appears or is released, where a single iteration lags the
 converged plan by about half a second. A step whose QP is relaxed (the hard
-problem has no solution) iterates the same way, on the least-violation QP. The cap
-is an iteration count, not a time budget, so that runs stay reproducible on any
-machine.
+problem has no solution) iterates on the least-violation QP up to the cold start's
+count, and so do the steps after it until one converges within the normal cap: the
+plan then changes by metres, and capped iterations lagged the converged plan by a
+degree of heading for a second. The caps are iteration counts, not time budgets,
+so that runs stay reproducible on any machine.
 """
 
 from __future__ import annotations
@@ -164,6 +166,7 @@ class RTIBackend:
         self.max_slack = 0.0
         self.relaxed = False
         self._relaxing = False
+        self._catch_up = False
         self._failed_last = False
         self._allow_relax = True
         self.first_iterations, self.first_tol = first_iterations, first_tol
@@ -375,12 +378,18 @@ class RTIBackend:
             w = w + dw
             lam_dyn = lam_g[:prob.n_dyn]
             status = SolveStatus.OK
-            if iters > 1 and self._step_size(dw, cold) < tol:
+            if (self.relaxed or self._catch_up) and not cold:
+                # a relaxed step, and the steps after it until one converges within the
+                # cap, iterate like a cold step: the plan is far from the converged one
+                cap = max(cap, self.first_iterations)
+            if cap > 1 and self._step_size(dw, cold) < tol:
                 break
             if done == cap and not cold and self.first_gap(w, p) > self.gap_tol:
                 # the first input would not do what the plan says (the iterate is still far
                 # from the dynamics, after a relaxed step say): iterate as a cold step
                 cap = max(cap, self.first_iterations)
+        self._catch_up = status is SolveStatus.OK and (
+            self.relaxed or (self._catch_up and done > self.iterations))
         self._first = self._first and status is not SolveStatus.OK
         self._failed_last = status is not SolveStatus.OK
         if status is SolveStatus.OK and self.relaxed:
