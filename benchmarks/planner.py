@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import platform
 import time
 from pathlib import Path
@@ -74,20 +75,50 @@ def _stats(ms: np.ndarray) -> dict:
             "p99": round(float(np.percentile(ms, 99)), 3), "max": round(float(np.max(ms)), 3)}
 
 
-def timing(backends: tuple[str, ...], counts: tuple[int, ...], duration: float) -> list[dict]:
+def cpu_model() -> str:
+    """The processor's model name (/proc/cpuinfo), or what platform knows."""
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"
+
+
+def _median_stats(runs: list[dict]) -> dict:
+    return {k: round(float(np.median([r[k] for r in runs])), 3) for k in runs[0]}
+
+
+def timing(backends: tuple[str, ...], counts: tuple[int, ...], duration: float,
+           repeats: dict[str, int] | None = None) -> list[dict]:
+    """Closed-loop crowd runs per ship count and backend. A backend run ``repeats[b]``
+    times (the runs are deterministic: the same steps, iterations and plans) reports the
+    median over its runs of each statistic, and every run's in ``solve_ms_runs``: a
+    single run's p99 is its 4th-slowest of 320 steps and moves with the machine's load."""
+    repeats = repeats or {}
     rows = []
     for n in counts:
         for b in backends:
-            res, wall = _run(crowd_scenario(n, b, duration + MEET_SPACING_S * n))
-            solve = res.logs["solve_ms"]
-            rows.append({"n_o": n, "backend": b, "steps": len(res.t),
+            runs = []
+            for _ in range(repeats.get(b, 1)):
+                res, wall = _run(crowd_scenario(n, b, duration + MEET_SPACING_S * n))
+                runs.append((res, wall))
+            res, wall = runs[0]
+            solve_runs = [_stats(r.logs["solve_ms"]) for r, _ in runs]
+            step_runs = [_stats(r.solve_ms) for r, _ in runs]
+            rows.append({"n_o": n, "backend": b, "steps": len(res.t), "runs": len(runs),
                          "constrained_mean": round(float(np.mean(res.logs["n_constrained"])), 2),
                          "constrained_max": int(np.max(res.logs["n_constrained"])),
-                         "solve_ms": _stats(solve), "step_ms": _stats(res.solve_ms),
+                         "iterations": np.bincount(np.asarray(res.logs["iterations"],
+                                                              dtype=int)).tolist(),
+                         "solve_ms": _median_stats(solve_runs), "solve_ms_runs": solve_runs,
+                         "step_ms": _median_stats(step_runs),
                          "failures": int(sum(s != "ok" for s in res.status)),
                          "collided": bool(res.collisions), "wall_s": round(wall, 2)})
+            p99s = ", ".join(f"{r['p99']:.2f}" for r in solve_runs)
             print(f"n_o={n:2d} {b:5s} solve median {rows[-1]['solve_ms']['median']:7.2f} "
-                  f"p99 {rows[-1]['solve_ms']['p99']:7.2f} ms | step median "
+                  f"p99 {rows[-1]['solve_ms']['p99']:7.2f} ms (runs: {p99s}) | step median "
                   f"{rows[-1]['step_ms']['median']:7.2f} ms | constrained mean "
                   f"{rows[-1]['constrained_mean']:5.2f} max {rows[-1]['constrained_max']:2d} | "
                   f"failures {rows[-1]['failures']}", flush=True)
@@ -159,16 +190,19 @@ def tables(path: str) -> str:
     """The two Markdown tables of docs/planner.md from a bench/planner.json."""
     d = json.loads(Path(path).read_text())
     by = {(r["n_o"], r["backend"]): r for r in d["timing"]}
-    lines = ["| n_o | RTI solve median / p99 (ms) | RTI step median (ms) | IPOPT solve median "
-             "/ p99 (ms) | RTI relaxed or failed steps | IPOPT failed steps | collision "
-             "RTI / IPOPT |", "|---|---|---|---|---|---|---|"]
+    lines = ["| n_o | RTI solve median / p99 (ms) | RTI p99 per run (ms) | RTI step median (ms) "
+             "| IPOPT solve median / p99 (ms) | RTI relaxed or failed steps | IPOPT failed "
+             "steps | collision RTI / IPOPT |", "|---|---|---|---|---|---|---|---|"]
     for n in sorted({k[0] for k in by}):
         r, i = by.get((n, "rti")), by.get((n, "ipopt"))
         if r is None or i is None:
             continue
         yn = ("yes" if r["collided"] else "no") + " / " + ("yes" if i["collided"] else "no")
+        runs = r.get("solve_ms_runs") or [r["solve_ms"]]
+        p99s = sorted(x["p99"] for x in runs)
+        spread = f"{p99s[0]:.1f}–{p99s[-1]:.1f}" if len(p99s) > 1 else f"{p99s[0]:.1f}"
         lines.append(f"| {n} | {r['solve_ms']['median']:.2f} / {r['solve_ms']['p99']:.2f} | "
-                     f"{r['step_ms']['median']:.2f} | {i['solve_ms']['median']:.1f} / "
+                     f"{spread} | {r['step_ms']['median']:.2f} | {i['solve_ms']['median']:.1f} / "
                      f"{i['solve_ms']['p99']:.0f} | {r['failures']} | {i['failures']} | {yn} |")
     lines += ["", "| scenario | backend | collided | min clearance (m) | hull clearance (m) "
               "| cross-track mean (m) | relaxed / failed steps | solve median (ms) | failing "
@@ -190,6 +224,8 @@ def main(argv: list[str] | None = None) -> None:
     ap.add_argument("--tables", action="store_true", help="print the tables of --out and stop")
     ap.add_argument("--outcomes-only", action="store_true",
                     help="rerun the five scenarios only, keeping the timing of --out")
+    ap.add_argument("--repeats", type=int, default=5,
+                    help="runs of each RTI crowd (medians over them are reported)")
     ap.add_argument("--backend", choices=("rti", "ipopt"), default=None,
                     help="rerun one backend only, keeping the other's rows of --out")
     args = ap.parse_args(argv)
@@ -207,9 +243,9 @@ def main(argv: list[str] | None = None) -> None:
     backends = (args.backend,) if args.backend else ("rti", "ipopt")
     counts = (0, 1, 2, 10) if args.quick else (0, 1, 2, 4, 6, 10, 20)
     duration = 30.0 if args.quick else 40.0
-    print(f"# planner benchmark on {platform.machine()} ({platform.processor() or 'cpu'}), "
-          f"N = 41, dk = 0.25 s")
-    t = timing(backends, counts, duration)
+    print(f"# planner benchmark on {platform.machine()} ({cpu_model()}, {os.cpu_count()} "
+          f"cores), N = 41, dk = 0.25 s")
+    t = timing(backends, counts, duration, {"rti": args.repeats})
     o = [] if args.quick else outcomes(backends)
     if args.backend and Path(args.out).is_file():       # keep the other backend's rows
         old = json.loads(Path(args.out).read_text())
@@ -223,7 +259,8 @@ def main(argv: list[str] | None = None) -> None:
     if (20, "rti") in by and (1, "rti") in by:
         ratio = by[(20, "rti")]["solve_ms"]["median"] / by[(1, "rti")]["solve_ms"]["median"]
         print(f"RTI median n_o=20 / n_o=1: {ratio:.2f}")
-    out = {"machine": platform.machine(), "python": platform.python_version(),
+    out = {"machine": platform.machine(), "cpu": cpu_model(), "cores": os.cpu_count(),
+           "python": platform.python_version(),
            "horizon": 41, "dk_s": 0.25, "timing": t, "outcomes": o,
            "rti_median_ratio_20_over_1": ratio}
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
