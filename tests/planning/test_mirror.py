@@ -49,6 +49,33 @@ def test_matches_numpy_eigh_cold_and_warm(groups):
     assert m.sweeps < cold                  # the warm start saves sweeps
 
 
+def test_groups_above_eps_pass_unchanged_without_sweeps():
+    """A group whose eigenvalues all exceed eps is its own mirror image: returned as it
+    is (no Jacobi sweep); one eigenvalue at eps / 2 is lifted to eps. Warm starts after
+    such a skip still match eigh."""
+    rng = np.random.default_rng(5)
+    m = Mirror(2, 3, 1e-4)
+    if m.lib is None:
+        pytest.skip("no C compiler")
+    Q, _ = np.linalg.qr(rng.normal(size=(3, 3)))
+    pd = Q @ np.diag([1e-4 * 1.01, 1.0, 7.0]) @ Q.T
+    pd = 0.5 * (pd + pd.T)                      # exactly symmetric
+    low = Q @ np.diag([0.5e-4, 1.0, 7.0]) @ Q.T
+    out = m(np.stack([pd, pd]))
+    np.testing.assert_array_equal(out, np.stack([pd, pd]))
+    assert m.sweeps == 0
+    out = m(np.stack([pd, low]))
+    np.testing.assert_array_equal(out[0], pd)
+    np.testing.assert_allclose(out[1], Q @ np.diag([1e-4, 1.0, 7.0]) @ Q.T, atol=1e-12)
+    assert m.sweeps > 0
+    H = _blocks(rng, groups=GROUPS)
+    H[::2] += 20.0 * np.eye(12)                 # every other block positive definite
+    big = Mirror(41, 12, 1e-4, GROUPS)
+    for _ in range(3):
+        np.testing.assert_allclose(big(H), mirror_eigh(H, 1e-4), atol=1e-10)
+        H = H + 1e-3 * _blocks(rng, groups=GROUPS)
+
+
 def test_result_is_positive_definite_and_symmetric():
     rng = np.random.default_rng(4)
     H = _blocks(rng, groups=GROUPS)

@@ -193,6 +193,7 @@ class RTIBackend:
         term = ca.Function("rti_terminal", [z, r, ur, qu],
                            [ca.densify(HN), ca.densify(ca.gradient(ellN, z)), ellN])
         self._stage = compiled(stage.map(N, "serial"))
+        self._dynamics = compiled(ca.Function("rti_dynamics", [z, u, th], [fz]))
         self._term = compiled(term)
         self._jac_sp = J.sparsity()
         self._jac_rows, self._jac_cols = (np.asarray(v) for v in self._jac_sp.get_triplet())
@@ -331,7 +332,7 @@ class RTIBackend:
         """max |F(z_0, u_0) - z_1|: how far the plan's first stage is from what its first
         input does (m, rad, m/s, rad/s)."""
         theta = p[self.prob.p_slices["theta"]]
-        z1 = np.asarray(self.prob.stage_dynamics(w[:NZ], w[NZ:NB], theta)).ravel()
+        z1 = self._dynamics(w[:NZ], w[NZ:NB], theta)
         return float(np.max(np.abs(z1 - w[NB:NB + NZ])))
 
     def _step_size(self, dw: np.ndarray, cold: bool) -> float:

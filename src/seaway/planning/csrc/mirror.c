@@ -5,7 +5,8 @@
  * cyclic Jacobi warm-started from the eigenvectors of the previous call for the same
  * block (kept by the caller in V): the stage Hessians change little between SQP
  * iterations and control steps, so V' H V is nearly diagonal and one or two sweeps
- * finish it, where LAPACK's dsyev takes about 20 us for each 12 x 12 block.
+ * finish it, where LAPACK's dsyev takes about 20 us for each 12 x 12 block. A group
+ * whose eigenvalues all exceed eps (a Cholesky test) is left as it is, without Jacobi.
  * Matrices are row-major, n <= 16.
  */
 #include <math.h>
@@ -72,6 +73,26 @@ static int jacobi(int n, double *a, double *v) {
     return -1;
 }
 
+/* 1 if the symmetric a (n x n, row-major) minus eps I is positive definite (Cholesky
+ * with positive pivots): then every eigenvalue exceeds eps and mirroring leaves a as
+ * it is. */
+static int above_eps(int n, const double *a, double eps) {
+    double l[NMAX * NMAX];
+    for (int j = 0; j < n; ++j) {
+        double d = a[j * n + j] - eps;
+        for (int k = 0; k < j; ++k) d -= l[j * n + k] * l[j * n + k];
+        if (!(d > 0.0)) return 0;
+        d = sqrt(d);
+        l[j * n + j] = d;
+        for (int i = j + 1; i < n; ++i) {
+            double x = a[i * n + j];
+            for (int k = 0; k < j; ++k) x -= l[i * n + k] * l[j * n + k];
+            l[i * n + j] = x / d;
+        }
+    }
+    return 1;
+}
+
 /* For each of the nblk blocks of h (nblk x n x n): symmetrize and mirror each of the
  * ngrp index groups (group g holds the gsize[g] indices listed next in gidx; entries
  * between groups are taken as zero, as they are structurally in the MPCC stage
@@ -102,6 +123,15 @@ int seaway_mirror(int nblk, int n, const double *h, double *v, double eps, int w
             for (int i = 0; i < m; ++i)
                 for (int j = 0; j < m; ++j)
                     hg[i * m + j] = 0.5 * (hb[idx[i] * n + idx[j]] + hb[idx[j] * n + idx[i]]);
+            if (above_eps(m, hg, eps)) {
+                /* nothing to mirror: the group as it is (its eigenvectors in v are kept
+                 * for the next warm start) */
+                for (int i = 0; i < m; ++i)
+                    for (int j = 0; j < m; ++j) out[idx[i] * n + idx[j]] = hg[i * m + j];
+                vb += m * m;
+                idx += m;
+                continue;
+            }
             if (!warm || !orthonormalize(m, vb)) {
                 memset(vb, 0, sizeof(double) * m * m);
                 for (int i = 0; i < m; ++i) vb[i * m + i] = 1.0;
