@@ -86,6 +86,21 @@ def cpu_model() -> str:
     return platform.processor() or "unknown"
 
 
+def speed_probe_ms() -> float:
+    """Milliseconds for a fixed pure-Python loop (10-11 ms on an idle 2.6 GHz Xeon),
+    the median of three: the virtual machines we run on change speed by up to 2.5x
+    from one second to the next (the guest sees no steal time), so each timed run
+    records the probe taken just before it."""
+    times = []
+    for _ in range(3):
+        t0 = time.perf_counter()
+        acc = 0.0
+        for i in range(200_000):
+            acc += i * 0.5
+        times.append((time.perf_counter() - t0) * 1e3)
+    return round(float(np.median(times)), 2)
+
+
 def _median_stats(runs: list[dict]) -> dict:
     return {k: round(float(np.median([r[k] for r in runs])), 3) for k in runs[0]}
 
@@ -101,11 +116,14 @@ def timing(backends: tuple[str, ...], counts: tuple[int, ...], duration: float,
     for n in counts:
         for b in backends:
             runs = []
+            probes = []
             for _ in range(repeats.get(b, 1)):
+                probes.append(speed_probe_ms())
                 res, wall = _run(crowd_scenario(n, b, duration + MEET_SPACING_S * n))
                 runs.append((res, wall))
             res, wall = runs[0]
-            solve_runs = [_stats(r.logs["solve_ms"]) for r, _ in runs]
+            solve_runs = [_stats(r.logs["solve_ms"]) | {"probe_ms": pr}
+                          for (r, _), pr in zip(runs, probes, strict=True)]
             step_runs = [_stats(r.solve_ms) for r, _ in runs]
             rows.append({"n_o": n, "backend": b, "steps": len(res.t), "runs": len(runs),
                          "constrained_mean": round(float(np.mean(res.logs["n_constrained"])), 2),
@@ -116,9 +134,10 @@ def timing(backends: tuple[str, ...], counts: tuple[int, ...], duration: float,
                          "step_ms": _median_stats(step_runs),
                          "failures": int(sum(s != "ok" for s in res.status)),
                          "collided": bool(res.collisions), "wall_s": round(wall, 2)})
-            p99s = ", ".join(f"{r['p99']:.2f}" for r in solve_runs)
+            p99s = ", ".join(f"{r['p99']:.2f} ({r['probe_ms']:.0f})" for r in solve_runs)
             print(f"n_o={n:2d} {b:5s} solve median {rows[-1]['solve_ms']['median']:7.2f} "
-                  f"p99 {rows[-1]['solve_ms']['p99']:7.2f} ms (runs: {p99s}) | step median "
+                  f"p99 {rows[-1]['solve_ms']['p99']:7.2f} ms (runs, probe ms: {p99s}) | step "
+                  f"median "
                   f"{rows[-1]['step_ms']['median']:7.2f} ms | constrained mean "
                   f"{rows[-1]['constrained_mean']:5.2f} max {rows[-1]['constrained_max']:2d} | "
                   f"failures {rows[-1]['failures']}", flush=True)
