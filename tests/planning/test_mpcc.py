@@ -85,6 +85,44 @@ def test_failed_solve_applies_the_shifted_plan_and_recovers(model):
     assert np.all(np.isfinite(outs[2].u))
 
 
+def test_two_failed_solves_in_a_row_restart_from_a_fresh_guess(model):
+    """One failure: the next solve starts from the shifted plan. Two in a row: from the
+    straight-ahead guess of the current state, without duals (a shifted failed plan is
+    shifted and extrapolated again at every failure)."""
+    path = waypoint_path([[0, 0], [100, 0]])
+    pl = MPCCPlanner(model, path, 1.0, 0.25, MPCCSettings(
+        size=ProblemSize(horizon=10, max_ships=2), backend="rti"))
+    flaky = FlakyBackend(pl.backend, fail_calls={3, 4, 5})
+    warms = []
+    real = flaky.solve
+
+    def recording(p, lbw, ubw, warm):
+        warms.append(warm)
+        return real(p, lbw, ubw, warm)
+
+    pl.backend = type("Recording", (), {"name": "rec", "solve": staticmethod(recording)})()
+    y = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+    outs = []
+    for k in range(7):
+        out = pl.step(_obs(0.25 * k, y))
+        outs.append(out)
+        y = model.step(y, out.u, 0.25, substeps=2)
+        if k == 5:
+            y5 = y
+    assert [o.status for o in outs] == ["ok", "ok", "failed", "failed", "failed", "ok", "ok"]
+    assert warms[3].lam_g is not None              # after one failure: the shifted plan
+    for k in (4, 5):                               # after two and three: a fresh guess
+        assert warms[k].lam_g is None
+    Z5, _ = pl.prob.unpack(warms[5].w)
+    z0 = Z5[0]
+    speed = max(z0[3], 0.3)
+    step = np.diff(Z5[:, :2], axis=0)
+    np.testing.assert_allclose(step[:, 0], math.cos(z0[2]) * speed * 0.25, atol=1e-12)
+    np.testing.assert_allclose(step[:, 1], math.sin(z0[2]) * speed * 0.25, atol=1e-12)
+    assert warms[6].lam_g is not None              # solved again: warm starts as before
+    assert pl.failures == 3 and np.all(np.isfinite(y5))
+
+
 def test_roles_and_constraints_enter_the_plan(model):
     path = waypoint_path([[0, 0], [100, 0]])
     pl = MPCCPlanner(model, path, 1.0, 0.25, MPCCSettings(

@@ -70,6 +70,7 @@ def _shift(Z: np.ndarray, U: np.ndarray, frac: float) -> tuple[np.ndarray, np.nd
     return Zs, U[ui].copy()
 
 
+REINIT_AFTER = 2      # failed solves in a row after which the plan restarts from scratch
 FLOOR_SCALE = 5.0      # m/rad: one degree of heading floor ~ 0.09 m of half-space
 
 
@@ -118,6 +119,7 @@ class MPCCPlanner:
         self._duals: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
         self._s: float | None = None
         self.failures = 0
+        self._failed_in_a_row = 0
         self.theta = HEALTHY.copy()
 
     # -- pieces ----------------------------------------------------------------
@@ -216,7 +218,13 @@ class MPCCPlanner:
         self._entries(obs.t, y, prev_roles)
 
         # ASV prediction: previous plan shifted by one control period
-        first = self._plan is None
+        # a fresh guess at the first step and after REINIT_AFTER failed solves in a row:
+        # the shifted plan of a failed solve is shifted again at every failure, its end
+        # extrapolated each time, and a cold solve from it can keep failing (random
+        # campaign, seed 611: 356 failed steps in a row, the ASV circling astern)
+        first = self._plan is None or self._failed_in_a_row >= REINIT_AFTER
+        if first and self._plan is not None:
+            self._duals = (None, None)
         Zs, Us = self._initial_guess(z0) if first else _shift(*self._plan, self.dt / dk)
         Zs[:, 2] += 2 * math.pi * round((y[2] - Zs[0, 2]) / (2 * math.pi))
         Zs[:, 6] += self._s - Zs[0, 6]
@@ -280,6 +288,7 @@ class MPCCPlanner:
         res: PlanResult = self.backend.solve(p, lbw, ubw, warm)
         if res.status is not SolveStatus.OK:
             self.failures += 1             # counted: failed, or relaxed (constraints violated)
+        self._failed_in_a_row = 0 if res.usable else self._failed_in_a_row + 1
         if res.usable:
             Z, U = self.prob.unpack(res.w)
             self._plan = (Z, U)
