@@ -204,7 +204,8 @@ def build_controller(sc: Scenario, model: VesselModel, path: RefPath) -> Control
             mpcc=MPCCSettings(**common), max_iter=pl.max_iter,
             max_wall_time_s=pl.max_wall_time_s, plan_halfspaces=pl.plan_halfspaces,
             weights=RAMPCWeights(contingency_weight=pl.contingency_weight,
-                                 contingency_floors=pl.contingency_floors)))
+                                 contingency_floors=pl.contingency_floors,
+                                 terminal_lookahead_s=pl.terminal_lookahead_s)))
     settings = MPCCSettings(
         **common, honour_reconfigure=pl.honour_reconfigure,
         adapt_to_estimate=pl.adapt_to_estimate,

@@ -18,6 +18,7 @@ from seaway.diagnosis.active.settings import ActiveFDISettings
 from seaway.diagnosis.setmembership.diagnoser import SetMembershipSettings
 from seaway.planning.mpcc import MPCCSettings
 from seaway.planning.problem import MPCCWeights, ProblemSize
+from seaway.planning.rampc.problem import RAMPCWeights
 
 SCHEMA_VERSION = 1
 
@@ -205,7 +206,9 @@ class RAMPCPlannerSpec(_Strict):
     weights: MPCCWeightsSpec = MPCCWeightsSpec()          # type: ignore[valid-type]
     roles: RolesSpec = RolesSpec()                        # type: ignore[valid-type]
     constraints: ConstraintsSpec = ConstraintsSpec()      # type: ignore[valid-type]
-    contingency_weight: NonNegFloat = 0.01                # section 6.4: small
+    contingency_weight: NonNegFloat = RAMPCWeights.contingency_weight  # section 6.4: small
+    # terminal cost: the contouring cost of this many seconds past the horizon (0: none)
+    terminal_lookahead_s: NonNegFloat = RAMPCWeights.terminal_lookahead_s
     # the tube metric is shaped for losing this much force of one thruster component (N)
     fault_force_N: NonNegFloat = 2.0
     design_grid_points: Annotated[int, Field(ge=1, le=2000)] = 40

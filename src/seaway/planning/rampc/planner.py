@@ -222,7 +222,9 @@ class RAMPCPlanner(MPCCPlanner):
                      else {})
         guess = {"primary": self._tube_guess(Fa, Za),
                  **{plan: self._tube_guess(F, Z, plan) for plan, (Z, F) in shifted.items()}}
-        p = self.prob.parameters(theta_bar, eta, self.u_ref, sd.q_u, sd.ref, sd.L, sd.lv,
+        ref = sd.ref.copy()         # path angle next to the planned heading (terminal cost)
+        ref[2] += 2 * math.pi * np.round((Za[:, 2] - ref[2]) / (2 * math.pi))
+        p = self.prob.parameters(theta_bar, eta, self.u_ref, sd.q_u, ref, sd.L, sd.lv,
                                  plan_rows)
         lbw, ubw = self.prob.bounds(sd.z0)
         # the previous solve's multipliers, unshifted (a receding horizon changes them

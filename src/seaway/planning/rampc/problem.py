@@ -89,6 +89,10 @@ class RAMPCWeights:
     #: slowly, and what it must keep are the rule half-spaces (collision and passing side)
     contingency_floors: bool = False
     q_lateral: float = MPCCWeights.q_azimuth / 16.0
+    #: the terminal cost: the contouring cost (3.3) of the stages a horizon this much longer
+    #: would have had, with the terminal lateral velocity held (see ``stage_cost``); the
+    #: default makes 16 steps of 0.25 s look as far as chapter 3's 41 (10.25 s); 0: none
+    terminal_lookahead_s: float = 6.25
 
 
 def fault_box(i: int) -> tuple[np.ndarray, np.ndarray]:
@@ -273,7 +277,24 @@ class RAMPCProblem:
              + w_.q_v * z[4] ** 2)
         if f is not None:
             c += w_.q_thrust * ca.sumsqr(f) + rw.q_lateral * (f[1] ** 2 + f[3] ** 2)
+        else:
+            c += self.terminal_cost(e_c, z, r, u_ref)
         return scale * c
+
+    def terminal_cost(self, e_c, z, r, u_ref):
+        """q_ec sum_{j=1..M} (e_c + j dk de_c)^2: the contouring cost of M = lookahead / dk
+        stages past the horizon, the contouring error moving on at its terminal rate
+        de_c = -(u sin(psi - chi) + v), taken at u = u_ref and small psi - chi (so the
+        cost stays quadratic in z; chi is unwrapped next to psi by the planner). A
+        horizon too short to see the path's approach overshoots it: with the bow thruster
+        lost and 16 steps the ASV swung 14 degrees about its path for 30 s."""
+        M = int(round(self.rweights.terminal_lookahead_s / self.size.dk_s))
+        if M <= 0:
+            return 0.0
+        h = self.size.dk_s
+        de = -(u_ref * (z[2] - r[2]) + z[4])
+        s1, s2 = M * (M + 1) / 2.0, M * (M + 1) * (2 * M + 1) / 6.0
+        return self.weights.q_ec * (M * e_c ** 2 + 2 * h * s1 * e_c * de + h * h * s2 * de ** 2)
 
     # -- numeric helpers -----------------------------------------------------------------
     def bounds(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
