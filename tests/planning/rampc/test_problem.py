@@ -8,7 +8,13 @@ from seaway.planning.problem import MPCCWeights, ProblemSize
 from seaway.planning.rampc import design as tube
 from seaway.planning.rampc.forces import FORCE_THRUSTER
 from seaway.planning.rampc.linearization import error_model
-from seaway.planning.rampc.problem import CONTINGENCY, PLANS, RAMPCProblem, fault_box
+from seaway.planning.rampc.problem import (
+    CONTINGENCY,
+    PLANS,
+    RAMPCProblem,
+    fault_box,
+    terminal_slopes,
+)
 from seaway.planning.rampc.rti import RAMPCRTIBackend
 
 N = 4
@@ -148,22 +154,24 @@ def test_contingency_plans_keep_their_thruster_idle(solved, quiet_design):
 def test_terminal_cost_is_the_contouring_cost_past_the_horizon(solved):
     """The terminal cost sums (3.11) over the M = lookahead / dk stages after the horizon,
     the terminal pose moving on at its velocity along a straight path; with the defaults
-    (6.25 s at 0.25 s) M = 25 and, for a heading error of 0.1 rad on the path at
-    u = u_ref = 1, q_ec h^2 sum j^2 (0.1)^2 = 10 * 0.0625 * 5525 * 0.01 = 34.53125."""
+    (1.5 s at 0.25 s) M = 6 and, for a heading error of 0.1 rad on the path at
+    k_psi = 1 m/s, q_ec h^2 sum j^2 (0.1)^2 = 10 * 0.0625 * 91 * 0.01 = 0.56875. With
+    the slopes of ``terminal_slopes`` at the pose's own surge and heading it is exact at
+    any heading error, and a stopped vessel heading across the path costs nothing more."""
     prob = solved[0]
     dk, q_ec = prob.size.dk_s, prob.weights.q_ec
     M = round(prob.rweights.terminal_lookahead_s / dk)
-    assert M == 25
+    assert M == 6
     r = np.array([2.0, 1.0, 0.3, 5.0])                         # (x, y, chi, s)
 
-    def terminal(z):
-        return float(prob.stage_cost(z, None, r, 1.0, 0.0)) - float(
+    def terminal(z, k):
+        return float(prob.stage_cost(z, None, r, 1.0, 0.0, 1.0, k)) - float(
             prob.stage_cost(z, np.zeros(5), r, 1.0, 0.0))       # minus the stage terms
 
     on_path = np.array([r[0], r[1], r[2] + 0.1, 1.0, 0.0, 0.0, r[3]])
-    assert terminal(on_path) == pytest.approx(34.53125, rel=1e-9)
-    # left of the path, turning towards it with a small heading error and some sway
-    chi, psi, u, v = r[2], r[2] - 0.002, 1.0, 0.01
+    assert terminal(on_path, (1.0, 1.0)) == pytest.approx(0.56875, rel=1e-9)
+    # left of the path, turning towards it by 0.6 rad, with some sway
+    chi, psi, u, v = r[2], r[2] - 0.6, 0.9, 0.05
     normal = np.array([-np.sin(chi), np.cos(chi)])
     p = r[:2] + 0.4 * normal
     z = np.array([p[0], p[1], psi, u, v, 0.0, r[3]])
@@ -171,4 +179,7 @@ def test_terminal_cost_is_the_contouring_cost_past_the_horizon(solved):
     e_c = [np.sin(chi) * (q[0] - r[0]) - np.cos(chi) * (q[1] - r[1])
            for q in (p + j * dk * vel for j in range(1, M + 1))]
     expected = q_ec * float(np.sum(np.square(e_c)))
-    assert terminal(z) == pytest.approx(expected, rel=1e-4)
+    assert terminal(z, terminal_slopes(u, psi - chi)) == pytest.approx(expected, rel=1e-9)
+    stopped = np.array([p[0], p[1], chi + 1.6, 0.0, 0.0, 0.0, r[3]])
+    assert terminal(stopped, terminal_slopes(0.0, 1.6)) == pytest.approx(
+        q_ec * M * 0.4 ** 2, rel=1e-9)

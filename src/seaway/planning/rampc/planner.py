@@ -37,6 +37,7 @@ from seaway.planning.rampc.problem import (
     PLANS,
     RAMPCProblem,
     RAMPCWeights,
+    terminal_slopes,
 )
 from seaway.types import ControlOutput, Observation
 from seaway.vessel.model import HEALTHY, THRUSTER_NAMES, VesselModel
@@ -224,8 +225,9 @@ class RAMPCPlanner(MPCCPlanner):
                  **{plan: self._tube_guess(F, Z, plan) for plan, (Z, F) in shifted.items()}}
         ref = sd.ref.copy()         # path angle next to the planned heading (terminal cost)
         ref[2] += 2 * math.pi * np.round((Za[:, 2] - ref[2]) / (2 * math.pi))
+        slopes = terminal_slopes(Za[-1, 3], Za[-1, 2] - ref[2, -1])
         p = self.prob.parameters(theta_bar, eta, self.u_ref, sd.q_u, ref, sd.L, sd.lv,
-                                 plan_rows)
+                                 plan_rows, slopes)
         lbw, ubw = self.prob.bounds(sd.z0)
         # the previous solve's multipliers, unshifted (a receding horizon changes them
         # slowly); none after an isolation, when the primary plan is re-seeded

@@ -90,9 +90,19 @@ class RAMPCWeights:
     contingency_floors: bool = False
     q_lateral: float = MPCCWeights.q_azimuth / 16.0
     #: the terminal cost: the contouring cost (3.3) of the stages a horizon this much longer
-    #: would have had, with the terminal lateral velocity held (see ``stage_cost``); the
-    #: default makes 16 steps of 0.25 s look as far as chapter 3's 41 (10.25 s); 0: none
-    terminal_lookahead_s: float = 6.25
+    #: would have had, with the terminal lateral velocity held (see ``terminal_cost``);
+    #: 0: none. 6.25 s (16 steps looking as far as chapter 3's 41) made head-on plans turn
+    #: harder into relaxed steps that never recovered (docs/rampc.md)
+    terminal_lookahead_s: float = 1.5
+
+
+def terminal_slopes(u: float, heading_error: float) -> tuple[float, float]:
+    """(k_psi, k_v) of the terminal cost's contouring rate -(k_psi (psi - chi) + k_v v):
+    the secant u sin(d)/d and cos(d) at the warm start's terminal surge u (>= 0) and heading
+    error d = psi - chi, so that the rate is exact there and at d = 0; a stopped plan or
+    one heading across the path gets no bogus lateral speed from the heading term."""
+    d = float(heading_error)
+    return max(float(u), 0.0) * float(np.sinc(d / np.pi)), float(np.cos(d))
 
 
 def fault_box(i: int) -> tuple[np.ndarray, np.ndarray]:
@@ -123,18 +133,20 @@ class RAMPCProblem:
         em = error_model(model, dk, design.settings.substeps)
         self.em = em
 
-        # parameters: theta_bar (3), eta (3), u_ref, q_u, path reference, and the rule
-        # half-spaces of each plan (PLANS order; each built about that plan's prediction)
+        # parameters: theta_bar (3), eta (3), u_ref, q_u, the terminal cost's slopes (2,
+        # see terminal_cost), path reference, and the rule half-spaces of each plan (PLANS
+        # order; each built about that plan's prediction)
         nhs = HS * m * N
-        self.n_p = 2 * NTHETA + 2 + 4 * (N + 1) + len(PLANS) * nhs
+        self.n_p = 2 * NTHETA + 4 + 4 * (N + 1) + len(PLANS) * nhs
         p = ca.SX.sym("p", self.n_p)
-        th_bar, eta, u_ref, q_u = p[0:3], p[3:6], p[6], p[7]
-        r0 = 8
+        th_bar, eta, u_ref, q_u, k_term = p[0:3], p[3:6], p[6], p[7], p[8:10]
+        r0 = 10
         ref = ca.reshape(p[r0:r0 + 4 * (N + 1)], 4, N + 1)
         off = r0 + 4 * (N + 1)
         hs_of = [ca.reshape(p[off + b * nhs:off + (b + 1) * nhs], HS * m, N)
                  for b in range(len(PLANS))]
         self.p_slices = {"theta": slice(0, 3), "eta": slice(3, 6), "u_ref": 6, "q_u": 7,
+                         "k_term": slice(8, 10),
                          "ref": slice(r0, off), "hs": slice(off, off + len(PLANS) * nhs)}
 
         # one plan's block of the decision vector
@@ -216,7 +228,7 @@ class RAMPCProblem:
                     lbg += [-np.inf]
                     ubg += [0.0]
                     tag(f"{plan} force row {j} {k}")
-            cost += stage_cost(Z[N], None, ref[:, N], u_ref, q_u, scale)
+            cost += stage_cost(Z[N], None, ref[:, N], u_ref, q_u, scale, k_term)
             for k in range(1, N + 1):
                 for j in state_rows:                                  # (6.7f): velocities
                     g += [ca.dot(ca.DM(Ls[j, :NX]), Z[k][:NX]) + eps[j] * D[k] - ls[j]]
@@ -265,9 +277,10 @@ class RAMPCProblem:
                 self.t_bar)
         self.force_polytope = (Af, bf)
 
-    def stage_cost(self, z, f, r, u_ref, q_u, scale: float = 1.0):
-        """(3.3) for one stage of a plan, in the force inputs (None: the terminal stage):
-        quadratic in (z, f) for a fixed reference r = (x, y, chi, s) of the path."""
+    def stage_cost(self, z, f, r, u_ref, q_u, scale: float = 1.0, k_term=None):
+        """(3.3) for one stage of a plan, in the force inputs (None: the terminal stage,
+        plus ``terminal_cost`` with the slopes ``k_term``): quadratic in (z, f) for a fixed
+        reference r = (x, y, chi, s) of the path."""
         w_, rw = self.weights, self.rweights
         dx = z[0] - (r[0] + ca.cos(r[2]) * (z[NX] - r[3]))
         dy = z[1] - (r[1] + ca.sin(r[2]) * (z[NX] - r[3]))
@@ -278,21 +291,22 @@ class RAMPCProblem:
         if f is not None:
             c += w_.q_thrust * ca.sumsqr(f) + rw.q_lateral * (f[1] ** 2 + f[3] ** 2)
         else:
-            c += self.terminal_cost(e_c, z, r, u_ref)
+            c += self.terminal_cost(e_c, z, r, k_term)
         return scale * c
 
-    def terminal_cost(self, e_c, z, r, u_ref):
+    def terminal_cost(self, e_c, z, r, k_term):
         """q_ec sum_{j=1..M} (e_c + j dk de_c)^2: the contouring cost of M = lookahead / dk
         stages past the horizon, the contouring error moving on at its terminal rate
-        de_c = -(u sin(psi - chi) + v), taken at u = u_ref and small psi - chi (so the
-        cost stays quadratic in z; chi is unwrapped next to psi by the planner). A
-        horizon too short to see the path's approach overshoots it: with the bow thruster
-        lost and 16 steps the ASV swung 14 degrees about its path for 30 s."""
+        de_c = -(u sin(psi - chi) + v cos(psi - chi)), here -(k_psi (psi - chi) + k_v v)
+        so that the cost stays quadratic in z: ``terminal_slopes`` gives k exact at the
+        warm start's terminal surge and heading (chi unwrapped next to psi). A horizon too
+        short to see the path's approach overshoots it: with the bow thruster lost and 16
+        steps the ASV swung 14 degrees about its path for 30 s."""
         M = int(round(self.rweights.terminal_lookahead_s / self.size.dk_s))
         if M <= 0:
             return 0.0
         h = self.size.dk_s
-        de = -(u_ref * (z[2] - r[2]) + z[4])
+        de = -(k_term[0] * (z[2] - r[2]) + k_term[1] * z[4])
         s1, s2 = M * (M + 1) / 2.0, M * (M + 1) * (2 * M + 1) / 6.0
         return self.weights.q_ec * (M * e_c ** 2 + 2 * h * s1 * e_c * de + h * h * s2 * de ** 2)
 
@@ -309,11 +323,13 @@ class RAMPCProblem:
 
     def parameters(self, theta_bar: np.ndarray, eta: np.ndarray, u_ref: float, q_u: float,
                    ref: np.ndarray, L: np.ndarray, l: np.ndarray,
-                   plan_rows: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None
-                   ) -> np.ndarray:
+                   plan_rows: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
+                   terminal_slopes: tuple[float, float] | None = None) -> np.ndarray:
         """Pack p; ``eta`` the per-axis half-widths of the FPS box; ``L`` (N, n, 3), ``l`` (N, n)
         the chapter-3 pose constraints of stages 1..N (as MPCCProblem.parameters), of every
-        plan not in ``plan_rows`` (plan -> its own (L, l), built about its prediction)."""
+        plan not in ``plan_rows`` (plan -> its own (L, l), built about its prediction);
+        ``terminal_slopes`` (k_psi, k_v) of the terminal cost (default: u_ref and 1, the
+        small-angle slopes; see :func:`terminal_slopes`)."""
         N, m = self.N, self.m
         plan_rows = plan_rows or {}
         hs = np.zeros((len(PLANS), N, m, HS))
@@ -330,6 +346,7 @@ class RAMPCProblem:
         p[0:3] = theta_bar
         p[3:6] = eta
         p[6], p[7] = u_ref, q_u
+        p[8:10] = (u_ref, 1.0) if terminal_slopes is None else terminal_slopes
         p[self.p_slices["ref"]] = np.asarray(ref, dtype=float).T.ravel()
         p[self.p_slices["hs"]] = hs.reshape(len(PLANS), N, HS * m).ravel()
         return p

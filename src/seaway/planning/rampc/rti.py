@@ -130,10 +130,11 @@ class RAMPCRTIBackend:
         g0 = ca.substitute(ca.gradient(ell, v), v, ca.DM.zeros(v.shape[0]))
         quad = ca.Function("rampc_rti_cost", [r, ur, qu], [ca.vec(ca.densify(H)), g0])
         self._quad = compiled(quad.map(N, "serial"))
-        ellN = prob.stage_cost(z, None, r, ur, qu)
+        kt = ca.SX.sym("kt", 2)
+        ellN = prob.stage_cost(z, None, r, ur, qu, 1.0, kt)
         HN = ca.hessian(ellN, z)[0]
         gN = ca.substitute(ca.gradient(ellN, z), z, ca.DM.zeros(NZ))
-        self._quadN = compiled(ca.Function("rampc_rti_cost_n", [r, ur, qu],
+        self._quadN = compiled(ca.Function("rampc_rti_cost_n", [r, ur, qu, kt],
                                            [ca.vec(ca.densify(HN)), gN]))
         self._g = ca.Function("rampc_rti_g", [prob.w, prob.p], [prob.g])
         self._cost = ca.Function("rampc_rti_cost_total", [prob.w, prob.p], [prob.cost])
@@ -301,7 +302,7 @@ class RAMPCRTIBackend:
         nv = NZ + NF
         Hs = Hv.T.reshape(N, nv, nv)
         gs = gv.T
-        HN, gN = self._quadN(ref[N], u_ref, q_u)
+        HN, gN = self._quadN(ref[N], u_ref, q_u, p[sl["k_term"]])
         HN = HN.reshape(NZ, NZ)
         sc = self._scale[:, None, None, None]
         Q = np.zeros((nb, N, NXN, NXN))
