@@ -1,5 +1,8 @@
 """The contingency RAMPC problem (6.7): a solved plan satisfies every printed condition."""
 
+import copy
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -154,12 +157,14 @@ def test_contingency_plans_keep_their_thruster_idle(solved, quiet_design):
 def test_terminal_cost_is_the_contouring_cost_past_the_horizon(solved):
     """The terminal cost sums (3.11) over the M = lookahead / dk stages after the horizon,
     the terminal pose moving on at its velocity along a straight path; with the defaults
-    (1.5 s at 0.25 s) M = 6 and, for a heading error of 0.1 rad on the path at
+    (1.5 s at 0.25 s; off by default) M = 6 and, for a heading error of 0.1 rad on the path at
     k_psi = 1 m/s, q_ec h^2 sum j^2 (0.1)^2 = 10 * 0.0625 * 91 * 0.01 = 0.56875. With
     the slopes of ``terminal_slopes`` at the pose's own surge and heading it is exact at
     any heading error, and a stopped vessel heading across the path costs nothing more."""
     prob = solved[0]
     dk, q_ec = prob.size.dk_s, prob.weights.q_ec
+    prob = copy.copy(prob)
+    prob.rweights = dataclasses.replace(prob.rweights, terminal_lookahead_s=1.5)
     M = round(prob.rweights.terminal_lookahead_s / dk)
     assert M == 6
     r = np.array([2.0, 1.0, 0.3, 5.0])                         # (x, y, chi, s)

@@ -91,9 +91,9 @@ class RAMPCWeights:
     q_lateral: float = MPCCWeights.q_azimuth / 16.0
     #: the terminal cost: the contouring cost (3.3) of the stages a horizon this much longer
     #: would have had, with the terminal lateral velocity held (see ``terminal_cost``);
-    #: 0: none. 6.25 s (16 steps looking as far as chapter 3's 41) made head-on plans turn
-    #: harder into relaxed steps that never recovered (docs/rampc.md)
-    terminal_lookahead_s: float = 1.5
+    #: 0 (the default): none. Measured (docs/rampc.md): 1.5 s fixes most stand-on checks
+    #: of the bow-fault six-ship runs but makes 3-10x more crowd steps relaxed
+    terminal_lookahead_s: float = 0.0
 
 
 def terminal_slopes(u: float, heading_error: float) -> tuple[float, float]:
