@@ -154,19 +154,18 @@ def test_contingency_plans_keep_their_thruster_idle(solved, quiet_design):
         np.testing.assert_allclose(v["w"][1:], prob.designs[plan].d_bar, atol=2e-3)
 
 
-def test_terminal_cost_is_the_contouring_cost_past_the_horizon(solved):
-    """The terminal cost sums (3.11) over the M = lookahead / dk stages after the horizon,
-    the terminal pose moving on at its velocity along a straight path; with the defaults
-    (1.5 s at 0.25 s; off by default) M = 6 and, for a heading error of 0.1 rad on the path at
-    k_psi = 1 m/s, q_ec h^2 sum j^2 (0.1)^2 = 10 * 0.0625 * 91 * 0.01 = 0.56875. With
+def test_terminal_cost_is_the_contouring_growth_past_the_horizon(solved):
+    """The terminal cost sums the growth of (3.11) over the M = lookahead / dk stages after
+    the horizon, the terminal pose moving on at its velocity along a straight path; with
+    6.25 s at 0.25 s (off by default) M = 25 and, for a heading error of 0.1 rad at
+    k_psi = 1 m/s, q_ec h^2 sum j^2 (0.1)^2 = 10 * 0.0625 * 5525 * 0.01 = 34.53125. With
     the slopes of ``terminal_slopes`` at the pose's own surge and heading it is exact at
-    any heading error, and a stopped vessel heading across the path costs nothing more."""
-    prob = solved[0]
+    any heading error; a stopped vessel heading across the path costs nothing."""
+    prob = copy.copy(solved[0])
+    prob.rweights = dataclasses.replace(prob.rweights, terminal_lookahead_s=6.25)
     dk, q_ec = prob.size.dk_s, prob.weights.q_ec
-    prob = copy.copy(prob)
-    prob.rweights = dataclasses.replace(prob.rweights, terminal_lookahead_s=1.5)
     M = round(prob.rweights.terminal_lookahead_s / dk)
-    assert M == 6
+    assert M == 25
     r = np.array([2.0, 1.0, 0.3, 5.0])                         # (x, y, chi, s)
 
     def terminal(z, k):
@@ -174,17 +173,19 @@ def test_terminal_cost_is_the_contouring_cost_past_the_horizon(solved):
             prob.stage_cost(z, np.zeros(5), r, 1.0, 0.0))       # minus the stage terms
 
     on_path = np.array([r[0], r[1], r[2] + 0.1, 1.0, 0.0, 0.0, r[3]])
-    assert terminal(on_path, (1.0, 1.0)) == pytest.approx(0.56875, rel=1e-9)
+    assert terminal(on_path, (1.0, 1.0)) == pytest.approx(34.53125, rel=1e-9)
     # left of the path, turning towards it by 0.6 rad, with some sway
     chi, psi, u, v = r[2], r[2] - 0.6, 0.9, 0.05
     normal = np.array([-np.sin(chi), np.cos(chi)])
     p = r[:2] + 0.4 * normal
+
+    def e_c(q):
+        return np.sin(chi) * (q[0] - r[0]) - np.cos(chi) * (q[1] - r[1])
+
     z = np.array([p[0], p[1], psi, u, v, 0.0, r[3]])
     vel = np.array([u * np.cos(psi) - v * np.sin(psi), u * np.sin(psi) + v * np.cos(psi)])
-    e_c = [np.sin(chi) * (q[0] - r[0]) - np.cos(chi) * (q[1] - r[1])
-           for q in (p + j * dk * vel for j in range(1, M + 1))]
-    expected = q_ec * float(np.sum(np.square(e_c)))
+    growth = [e_c(p + j * dk * vel) - e_c(p) for j in range(1, M + 1)]
+    expected = q_ec * float(np.sum(np.square(growth)))
     assert terminal(z, terminal_slopes(u, psi - chi)) == pytest.approx(expected, rel=1e-9)
     stopped = np.array([p[0], p[1], chi + 1.6, 0.0, 0.0, 0.0, r[3]])
-    assert terminal(stopped, terminal_slopes(0.0, 1.6)) == pytest.approx(
-        q_ec * M * 0.4 ** 2, rel=1e-9)
+    assert terminal(stopped, terminal_slopes(0.0, 1.6)) == pytest.approx(0.0, abs=1e-12)

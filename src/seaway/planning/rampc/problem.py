@@ -89,10 +89,11 @@ class RAMPCWeights:
     #: slowly, and what it must keep are the rule half-spaces (collision and passing side)
     contingency_floors: bool = False
     q_lateral: float = MPCCWeights.q_azimuth / 16.0
-    #: the terminal cost: the contouring cost (3.3) of the stages a horizon this much longer
-    #: would have had, with the terminal lateral velocity held (see ``terminal_cost``);
-    #: 0 (the default): none. Measured (docs/rampc.md): 1.5 s fixes most stand-on checks
-    #: of the bow-fault six-ship runs but makes 3-10x more crowd steps relaxed
+    #: the terminal cost: what the terminal lateral velocity alone would add to the
+    #: contouring cost (3.3) over this many seconds past the horizon (``terminal_cost``);
+    #: 0 (the default): none. 6.25 s (16 steps looking as far as chapter 3's 41) passes
+    #: every COLREG check of the chapter-6 campaign but relaxes 73 % more steps and left
+    #: one run stalled at zero thrust (docs/rampc.md)
     terminal_lookahead_s: float = 0.0
 
 
@@ -295,20 +296,22 @@ class RAMPCProblem:
         return scale * c
 
     def terminal_cost(self, e_c, z, r, k_term):
-        """q_ec sum_{j=1..M} (e_c + j dk de_c)^2: the contouring cost of M = lookahead / dk
-        stages past the horizon, the contouring error moving on at its terminal rate
+        """q_ec sum_{j=1..M} (j dk de_c)^2 over M = lookahead / dk stages past the horizon:
+        the contouring error's growth if the terminal pose moved on at its contouring rate
         de_c = -(u sin(psi - chi) + v cos(psi - chi)), here -(k_psi (psi - chi) + k_v v)
-        so that the cost stays quadratic in z: ``terminal_slopes`` gives k exact at the
-        warm start's terminal surge and heading (chi unwrapped next to psi). A horizon too
-        short to see the path's approach overshoots it: with the bow thruster lost and 16
-        steps the ASV swung 14 degrees about its path for 30 s."""
+        so that the cost stays quadratic in z (``terminal_slopes``: k exact at the warm
+        start's terminal surge and heading; chi unwrapped next to psi). A damping term: a
+        horizon too short to see the path's approach overshoots it (with the bow thruster
+        lost and 16 steps the ASV swung 14 degrees about its path for 30 s). The error
+        itself is left out: pulling it to zero at the horizon's end made the post-fault
+        plans infeasible (docs/rampc.md). ``e_c`` is unused, kept for the signature."""
         M = int(round(self.rweights.terminal_lookahead_s / self.size.dk_s))
         if M <= 0:
             return 0.0
         h = self.size.dk_s
         de = -(k_term[0] * (z[2] - r[2]) + k_term[1] * z[4])
-        s1, s2 = M * (M + 1) / 2.0, M * (M + 1) * (2 * M + 1) / 6.0
-        return self.weights.q_ec * (M * e_c ** 2 + 2 * h * s1 * e_c * de + h * h * s2 * de ** 2)
+        s2 = M * (M + 1) * (2 * M + 1) / 6.0
+        return self.weights.q_ec * h * h * s2 * de ** 2
 
     # -- numeric helpers -----------------------------------------------------------------
     def bounds(self, z0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
