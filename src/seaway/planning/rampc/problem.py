@@ -292,10 +292,10 @@ class RAMPCProblem:
         if f is not None:
             c += w_.q_thrust * ca.sumsqr(f) + rw.q_lateral * (f[1] ** 2 + f[3] ** 2)
         else:
-            c += self.terminal_cost(e_c, z, r, k_term)
+            c += self.terminal_cost(z, r, k_term)
         return scale * c
 
-    def terminal_cost(self, e_c, z, r, k_term):
+    def terminal_cost(self, z, r, k_term):
         """q_ec sum_{j=1..M} (j dk de_c)^2 over M = lookahead / dk stages past the horizon:
         the contouring error's growth if the terminal pose moved on at its contouring rate
         de_c = -(u sin(psi - chi) + v cos(psi - chi)), here -(k_psi (psi - chi) + k_v v)
@@ -304,7 +304,7 @@ class RAMPCProblem:
         horizon too short to see the path's approach overshoots it (with the bow thruster
         lost and 16 steps the ASV swung 14 degrees about its path for 30 s). The error
         itself is left out: pulling it to zero at the horizon's end made the post-fault
-        plans infeasible (docs/rampc.md). ``e_c`` is unused, kept for the signature."""
+        plans infeasible (docs/rampc.md)."""
         M = int(round(self.rweights.terminal_lookahead_s / self.size.dk_s))
         if M <= 0:
             return 0.0
@@ -327,11 +327,11 @@ class RAMPCProblem:
     def parameters(self, theta_bar: np.ndarray, eta: np.ndarray, u_ref: float, q_u: float,
                    ref: np.ndarray, L: np.ndarray, l: np.ndarray,
                    plan_rows: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None,
-                   terminal_slopes: tuple[float, float] | None = None) -> np.ndarray:
+                   slopes: tuple[float, float] | None = None) -> np.ndarray:
         """Pack p; ``eta`` the per-axis half-widths of the FPS box; ``L`` (N, n, 3), ``l`` (N, n)
         the chapter-3 pose constraints of stages 1..N (as MPCCProblem.parameters), of every
         plan not in ``plan_rows`` (plan -> its own (L, l), built about its prediction);
-        ``terminal_slopes`` (k_psi, k_v) of the terminal cost (default: u_ref and 1, the
+        ``slopes`` (k_psi, k_v) of the terminal cost (default: u_ref and 1, the
         small-angle slopes; see :func:`terminal_slopes`)."""
         N, m = self.N, self.m
         plan_rows = plan_rows or {}
@@ -349,7 +349,7 @@ class RAMPCProblem:
         p[0:3] = theta_bar
         p[3:6] = eta
         p[6], p[7] = u_ref, q_u
-        p[8:10] = (u_ref, 1.0) if terminal_slopes is None else terminal_slopes
+        p[8:10] = (u_ref, 1.0) if slopes is None else slopes
         p[self.p_slices["ref"]] = np.asarray(ref, dtype=float).T.ravel()
         p[self.p_slices["hs"]] = hs.reshape(len(PLANS), N, HS * m).ravel()
         return p
