@@ -165,24 +165,93 @@ def table(rows: list[dict]) -> tuple[list[str], dict]:
     return lines, stats
 
 
-def pairs(rows: list[dict]) -> list[str]:
-    """Runs where (a) collides or loses clearance, and what (c) did on the same run."""
+def _by_run(rows: list[dict]) -> dict[str, dict[str, dict]]:
     by: dict[str, dict[str, dict]] = {}
     for r in rows:
         by.setdefault(r["scenario"], {})[r["planner_name"]] = r
+    return by
+
+
+def _clear(r: dict | None) -> float | None:
+    return None if r is None or r.get("error") else _num(r.get("score.min_hull_clearance_m"))
+
+
+def _cell(r: dict | None) -> str:
+    c = _clear(r)
+    if r is None or r.get("error"):
+        return "error" if r is not None else "–"
+    return ("collided, " if r.get("collided") else "") + ("–" if c is None else f"{c:.2f}")
+
+
+def pairs(rows: list[dict]) -> list[str]:
+    """Runs where (a) collides or loses clearance, and what (c) did on the same run."""
     out = []
-    for sc, d in sorted(by.items()):
+    for sc, d in sorted(_by_run(rows).items()):
         a, c = d.get("mpcc"), d.get("rampc")
         if a is None or c is None or a.get("error"):
             continue
-        ca = _num(a.get("score.min_hull_clearance_m"))
-        cc = _num(c.get("score.min_hull_clearance_m"))
+        ca = _clear(a)
         if a.get("collided") or (ca is not None and ca < 0.5):
             out.append(f"| {sc} | {'yes' if a.get('collided') else 'no'} | "
                        f"{'–' if ca is None else f'{ca:.2f}'} | "
                        f"{'error' if c.get('error') else ('yes' if c.get('collided') else 'no')}"
-                       f" | {'–' if cc is None else f'{cc:.2f}'} |")
+                       f" | {'–' if _clear(c) is None else f'{_clear(c):.2f}'} |")
     return out
+
+
+def closest(rows: list[dict], k: int = 10) -> tuple[list[str], dict]:
+    """The k runs in which (a) came closest to another ship, with (b) and (c) on the same
+    runs, and over all runs how often (c) kept at least (a)'s clearance."""
+    trip = []
+    for sc, d in _by_run(rows).items():
+        a, b, c = (d.get(n) for n in ("mpcc", "mpcc_adapted", "rampc"))
+        if _clear(a) is not None and _clear(c) is not None:
+            trip.append((_clear(a), sc, a, b, c))
+    trip.sort(key=lambda t: (t[0], t[1]))
+    lines = [f"| {sc} | {_cell(a)} | {_cell(b)} | {_cell(c)} |" for _, sc, a, b, c in trip[:k]]
+    worse = [t for t in trip if _clear(t[4]) < _clear(t[2])]
+    stats = {"runs_compared": len(trip),
+             "c_at_least_a": len(trip) - len(worse),
+             "c_below_a_by_max_m": round(max((_clear(t[2]) - _clear(t[4]) for t in worse),
+                                             default=0.0), 3),
+             "closest_k_c_at_least_a": sum(_clear(t[4]) >= _clear(t[2]) for t in trip[:k])}
+    return lines, stats
+
+
+def clearance_plot(rows: list[dict], path: Path) -> bool:
+    """Per run, (b)'s and (c)'s hull clearance against (a)'s on the same run."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+    except ImportError:
+        return False
+    by = _by_run(rows)
+    fig, ax = plt.subplots(figsize=(5.5, 5.0))
+    hi = 0.0
+    for name, label, marker, color in (("mpcc_adapted", "(b) adapted MPCC", "x", "C0"),
+                                       ("rampc", "(c) contingency RAMPC", "o", "C3")):
+        xy = [(_clear(d.get("mpcc")), _clear(d.get(name))) for d in by.values()]
+        xy = np.array([p for p in xy if p[0] is not None and p[1] is not None])
+        if len(xy):
+            if marker == "o":
+                ax.scatter(xy[:, 0], xy[:, 1], s=22, marker=marker, label=label,
+                           facecolors="none", edgecolors=color)
+            else:
+                ax.scatter(xy[:, 0], xy[:, 1], s=18, marker=marker, label=label, c=color)
+            hi = max(hi, float(xy.max()))
+    hi = hi * 1.05 or 1.0
+    ax.plot([0, hi], [0, hi], "k--", lw=0.8, label="same as (a)")
+    ax.set_xlim(0, hi)
+    ax.set_ylim(0, hi)
+    ax.set_xlabel("(a) MPCC: min hull clearance (m)")
+    ax.set_ylabel("same run: min hull clearance (m)")
+    ax.set_title("Clearance per run, same seeds and faults")
+    ax.legend(loc="lower right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return True
 
 
 def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
@@ -231,6 +300,19 @@ def write_page(rows: list[dict], out_md: Path, meta: dict) -> None:
                "(c) clearance (m) |", "|---|---|---|---|---|", *pair_rows, ""]
     else:
         md += ["(a) neither collided nor passed closer than 0.5 m in any run.", ""]
+    near, near_stats = closest(rows)
+    if near:
+        md += [f"The {len(near)} runs in which (a) came closest to another ship, and (b) and "
+               "(c) on the same runs (min hull clearance, m). Over all "
+               f"{near_stats['runs_compared']} runs, (c) kept at least (a)'s clearance in "
+               f"{near_stats['c_at_least_a']} (in {near_stats['closest_k_c_at_least_a']} of "
+               f"these {len(near)}); where it passed closer, by at most "
+               f"{near_stats['c_below_a_by_max_m']:.2f} m.", "",
+               "| run | (a) mpcc | (b) mpcc_adapted | (c) rampc |", "|---|---|---|---|",
+               *near, ""]
+        stats["closest"] = near_stats
+    if meta.get("figure_clearance"):
+        md += [f"![clearance per run]({meta['figure_clearance']})", ""]
     fig = meta.get("figure")
     if fig:
         md += ["Primary and contingency plans with their tubes (like figure 6.2), from "
@@ -303,6 +385,8 @@ def main(argv: list[str] | None = None) -> int:
     meta["note"] = args.note
     meta["figure"] = "img/validation-ch6-rampc_tubes.png"
     meta["figure_check"] = "img/validation-ch6-rampc_tube_check.png"
+    if clearance_plot(rows, img / "validation-ch6-clearance.png"):
+        meta["figure_clearance"] = "img/validation-ch6-clearance.png"
     summary = json.loads((show / "summary.json").read_text())
     meta["showcase"] = {k: summary.get(k) for k in ("collided", "min_clearance", "goal_time",
                                                     "solver_failures", "tube_checks",
