@@ -79,11 +79,17 @@ class CompiledFunction:
         self._vec_in = [c == 1 for _, c in self._in_shapes]
         self._single = len(self._outs) == 1
 
-    def __call__(self, *args) -> np.ndarray | tuple[np.ndarray, ...]:
+    def call_raw(self, *args) -> list[np.ndarray]:
+        """Evaluate; the outputs are the function's own flat buffers, each output in
+        column-major order, overwritten by the next call (no copies)."""
         for buf, a, vec in zip(self._ins, args, self._vec_in, strict=True):
             buf[:] = a if vec else np.asarray(a, dtype=float).ravel(order="F")
         if self._f(self._arg, self._res, self._iw, self._wp, self._mem) != 0:
             raise RuntimeError(f"compiled function {self.fun.name()} failed")
+        return self._outs
+
+    def __call__(self, *args) -> np.ndarray | tuple[np.ndarray, ...]:
+        self.call_raw(*args)
         outs = [o.copy() if c == 1 else o.reshape(c, r).T.copy()
                 for o, (r, c) in zip(self._outs, self._out_shapes, strict=True)]
         return outs[0] if self._single else tuple(outs)

@@ -35,24 +35,35 @@ def test_mirroring_by_hand():
 
 
 @pytest.mark.parametrize("groups", [None, GROUPS])
-def test_matches_numpy_eigh_cold_and_warm(groups):
+def test_matches_numpy_eigh(groups):
     rng = np.random.default_rng(3)
     H = _blocks(rng, groups=groups)
     m = Mirror(41, 12, 1e-4, groups)
     if m.lib is None:
         pytest.skip("no C compiler")
-    np.testing.assert_allclose(m(H), mirror_eigh(H, 1e-4), atol=1e-10)
-    cold = m.sweeps
-    for _ in range(3):                      # slowly changing blocks: warm starts
-        H = H + 1e-3 * _blocks(rng, groups=groups)
+    for _ in range(3):
         np.testing.assert_allclose(m(H), mirror_eigh(H, 1e-4), atol=1e-10)
-    assert m.sweeps < cold                  # the warm start saves sweeps
+        H = H + 1e-3 * _blocks(rng, groups=groups)
+
+
+def test_matches_numpy_eigh_on_degenerate_blocks():
+    """Repeated, zero and tiny eigenvalues, a diagonal and a rank-one block (the cases
+    where the tridiagonal reduction meets zero columns and QL splits at once)."""
+    rng = np.random.default_rng(7)
+    Q, _ = np.linalg.qr(rng.normal(size=(9, 9)))
+    blocks = [Q @ np.diag([-2.0, -2.0, 0.0, 0.0, 1e-9, 3.0, 3.0, 3.0, -1e-6]) @ Q.T,
+              np.diag([4.0, -1.0, 0.0, 2.0, -3.0, 0.0, 1.0, 1e-5, -1e-5]),
+              np.outer(Q[:, 0], Q[:, 0]) * -5.0, np.zeros((9, 9))]
+    H = np.stack([0.5 * (b + b.T) for b in blocks])
+    m = Mirror(len(H), 9, 1e-4)
+    if m.lib is None:
+        pytest.skip("no C compiler")
+    np.testing.assert_allclose(m(H), mirror_eigh(H, 1e-4), atol=1e-12)
 
 
 def test_groups_above_eps_pass_unchanged_without_sweeps():
     """A group whose eigenvalues all exceed eps is its own mirror image: returned as it
-    is (no Jacobi sweep); one eigenvalue at eps / 2 is lifted to eps. Warm starts after
-    such a skip still match eigh."""
+    is (no QL iteration); one eigenvalue at eps / 2 is lifted to eps."""
     rng = np.random.default_rng(5)
     m = Mirror(2, 3, 1e-4)
     if m.lib is None:

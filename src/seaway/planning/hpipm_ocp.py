@@ -21,7 +21,9 @@ MODES = {"speed_abs": 0, "speed": 1, "balance": 2, "robust": 3}
 
 
 def _library() -> ctypes.CDLL | None:
-    src = resources.files("seaway.planning").joinpath("csrc").joinpath("ocp_qp.c").read_text()
+    # one translation unit with the mirroring, which seaway_rti_qp calls
+    folder = resources.files("seaway.planning").joinpath("csrc")
+    src = folder.joinpath("mirror.c").read_text() + folder.joinpath("ocp_qp.c").read_text()
     lib = compile_c(src, "seaway_ocp_qp", casadi_solver_flags("hpipm", "blasfeo"))
     if lib is None:
         return None
@@ -33,6 +35,10 @@ def _library() -> ctypes.CDLL | None:
     # call, whose garbage set off 40 ms garbage-collector passes inside solves
     lib.seaway_ocp_solve.argtypes = [ctypes.c_void_p] * 19 + [
         ctypes.POINTER(ctypes.c_int), _DP]
+    vp, ci = ctypes.c_void_p, ctypes.c_int
+    lib.seaway_rti_qp.restype = ci
+    lib.seaway_rti_qp.argtypes = [vp] * 11 + [ci, ci, ctypes.c_double, ci, vp, vp, ci, vp,
+                                             vp, vp, vp, vp, ctypes.POINTER(ci), _DP, vp]
     return lib
 
 
@@ -65,6 +71,10 @@ class OcpQP:
         self.iterations = 0
         self._iter = ctypes.c_int(0)
         self._empty = np.zeros(1)
+        nb = nx + nu
+        self._work = np.zeros(N * nb * nb + nx * nx + nb * nb + 4 * nb + ng * (nb + 2))
+        self.dw = np.zeros(N * nb + nx)
+        self.viol = np.zeros(2)
 
     def __del__(self) -> None:
         h = getattr(self, "_h", None)
@@ -84,6 +94,27 @@ class OcpQP:
         status = self.lib.seaway_ocp_solve(self._h, *[a.ctypes.data for a in arrs],
                                            self._out[0], self._out[1], self._out[2],
                                            ctypes.byref(self._iter), ctypes.byref(self._slack))
+        self.iterations = int(self._iter.value)
+        self.max_slack = float(self._slack.value)
+        return int(status)
+
+    def solve_rti(self, H, HN, g, gN, J, f, w, lbw, ubw, hs, m: int, npose: int, eps: float,
+                  groups: tuple[np.ndarray, np.ndarray], groups_N: tuple[np.ndarray, np.ndarray]
+                  ) -> int:
+        """The RTI backend's QP from its stage function's raw outputs (see
+        ``seaway_rti_qp`` in csrc/ocp_qp.c): the Hessian blocks are mirrored (eps, index
+        groups as (sizes, indices) int32 arrays) and the QP set up and solved in C. The
+        step goes to ``self.dw`` (laid out as w), the dynamics multipliers to
+        ``self.pi``, the largest gap and half-space violation at w to ``self.viol``.
+        Returns HPIPM's status, or -2 for a non-finite Hessian block."""
+        status = self.lib.seaway_rti_qp(
+            self._h, H.ctypes.data, HN.ctypes.data, g.ctypes.data, gN.ctypes.data,
+            J.ctypes.data, f.ctypes.data, w.ctypes.data, lbw.ctypes.data, ubw.ctypes.data,
+            hs.ctypes.data, m, npose, eps, len(groups[0]), groups[0].ctypes.data,
+            groups[1].ctypes.data, len(groups_N[0]), groups_N[0].ctypes.data,
+            groups_N[1].ctypes.data, self._work.ctypes.data, self.dw.ctypes.data,
+            self._out[2], ctypes.byref(self._iter), ctypes.byref(self._slack),
+            self.viol.ctypes.data)
         self.iterations = int(self._iter.value)
         self.max_slack = float(self._slack.value)
         return int(status)

@@ -1,9 +1,9 @@
 """Eigenvalue mirroring of the RTI backend's stage Hessian blocks.
 
 H_c = V max(|Lambda|, eps) V' per symmetric block H = V Lambda V'. ``csrc/mirror.c``
-does it by cyclic Jacobi warm-started from the previous call's eigenvectors (the
-blocks change little between SQP iterations and control steps); it is compiled at
-first use (see :mod:`seaway.codegen`). Without a C compiler numpy's ``eigh`` does it.
+does it by Householder tridiagonalization and the implicit QL method, skipping the
+groups that are positive definite beyond eps; it is compiled at first use (see
+:mod:`seaway.codegen`). Without a C compiler numpy's ``eigh`` does it.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ def library() -> ctypes.CDLL | None:
     lib.seaway_mirror.restype = ctypes.c_int
     # arrays go by address (ints): ndarray.ctypes.data_as makes a reference cycle per call
     vp = ctypes.c_void_p
-    lib.seaway_mirror.argtypes = [ctypes.c_int, ctypes.c_int, vp, vp, ctypes.c_double,
-                                  ctypes.c_int, vp, ctypes.c_int, vp, vp]
+    lib.seaway_mirror.argtypes = [ctypes.c_int, ctypes.c_int, vp, ctypes.c_double, vp,
+                                  ctypes.c_int, vp, vp]
     return lib
 
 
@@ -40,13 +40,13 @@ def mirror_eigh(H: np.ndarray, eps: float) -> np.ndarray:
 
 
 class Mirror:
-    """Mirrors batches of ``nblk`` symmetric n x n blocks, keeping each block's
-    eigenvectors for the next call's warm start.
+    """Mirrors batches of ``nblk`` symmetric n x n blocks.
 
     ``groups`` partitions range(n) into index sets with no coupling between them (the
     blocks are block-diagonal after a permutation, the entries between groups are
     zero); each group is mirrored on its own, which gives the same result as
-    mirroring the whole block. Default: one group.
+    mirroring the whole block. Default: one group. ``sweeps``: the QL iterations of
+    the last call (0 when every group was positive definite beyond eps).
     """
 
     def __init__(self, nblk: int, n: int, eps: float, groups: list[list[int]] | None = None,
@@ -59,10 +59,12 @@ class Mirror:
         self.lib = library() if use_c else None
         self._gsize = np.array([len(g) for g in groups], dtype=np.int32)
         self._gidx = np.array([i for g in groups for i in g], dtype=np.int32)
-        self._v = np.zeros(nblk * sum(len(g) ** 2 for g in groups))
         self._out = np.zeros((nblk, n, n))
-        self._warm = False
         self.sweeps = 0
+
+    def group_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The groups as (sizes, indices) int32 arrays, the C routine's arguments."""
+        return self._gsize, self._gidx
 
     def __call__(self, H: np.ndarray) -> np.ndarray:
         """The mirrored blocks of H (nblk, n, n); a new array."""
@@ -73,14 +75,11 @@ class Mirror:
                 out[ix] = mirror_eigh(H[ix], self.eps)
             return out
         h = np.ascontiguousarray(H, dtype=float)
-        sw = self.lib.seaway_mirror(self.nblk, self.n, h.ctypes.data, self._v.ctypes.data,
-                                    self.eps, int(self._warm), self._out.ctypes.data,
-                                    len(self.groups), self._gsize.ctypes.data,
-                                    self._gidx.ctypes.data)
+        sw = self.lib.seaway_mirror(self.nblk, self.n, h.ctypes.data, self.eps,
+                                    self._out.ctypes.data, len(self.groups),
+                                    self._gsize.ctypes.data, self._gidx.ctypes.data)
         if sw < 0:
-            self._warm = False
-            raise np.linalg.LinAlgError("Hessian block not finite or Jacobi did not converge")
-        self._warm = True
+            raise np.linalg.LinAlgError("Hessian block not finite or QL did not converge")
         self.sweeps = sw
         return self._out.copy()
 

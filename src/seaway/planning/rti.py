@@ -5,11 +5,14 @@ solution) and solves a single structured QP:
 
 - exact Hessian of the Lagrangian, l_k + lambda_k^T F(z_k, u_k), one 12x12 block
   per stage, convexified per block by eigenvalue mirroring (|lambda_i| >= eps),
-  on the block's two decoupled parts ((x, y, s) and the rest) by a Jacobi method
-  warm-started from the previous eigenvectors (:mod:`seaway.planning.mirror`);
+  on the block's two decoupled parts ((x, y, s) and the rest) by Householder
+  tridiagonalization and QL (:mod:`seaway.planning.mirror`);
   a Gauss-Newton Hessian lets thrust x cos/sin(azimuth) stall the vessel;
 - dynamics A_k, B_k and gaps, cost gradients, from one stage function mapped over
   the horizon and compiled to C once (cached, see :mod:`seaway.codegen`);
+- with a C compiler, one C call per iteration mirrors the blocks and sets up and
+  solves the QP from the stage function's raw output buffers (``OcpQP.solve_rti``);
+  without one, numpy assembles it for CasADi's HPIPM interface;
 - HPIPM (bundled with CasADi) with the OCP ordering [z0 u0 z1 u1 ... zN] and
   constraints [gap_0, lincon_0, gap_1, lincon_1, ..., lincon_N], where lincon_k
   holds stage k's half-spaces;
@@ -199,7 +202,8 @@ class RTIBackend:
         self._jac_rows, self._jac_cols = (np.asarray(v) for v in self._jac_sp.get_triplet())
         self._qps: dict[int, _QPStructure] = {}
         self._direct: dict[int, OcpQP] = {}
-        self.direct = use_direct and library() is not None
+        self.direct = (use_direct and library() is not None
+                       and hasattr(self._stage, "call_raw"))
         self._pi_sign = 1.0
         # the stage Hessian is block-diagonal ((x, y, s) enter the dynamics linearly and
         # the cost on its own): each block is mirrored on its own, the same result
@@ -207,6 +211,8 @@ class RTIBackend:
         self._mirror = Mirror(N, NB, eps, coupled_groups(pattern | pattern.T))
         pattern_N = np.array(ca.DM(HN.sparsity(), 1)) != 0
         self._mirror_N = Mirror(1, NZ, eps, coupled_groups(pattern_N | pattern_N.T))
+        self._groups = self._mirror.group_arrays()
+        self._groups_N = self._mirror_N.group_arrays()
         if not self.direct:
             self._qp(self._slots(0))
 
@@ -226,8 +232,10 @@ class RTIBackend:
     # -- one linearization + QP ----------------------------------------------------
     def _qp_step(self, w: np.ndarray, lam_dyn: np.ndarray, p: np.ndarray, lbw: np.ndarray,
                  ubw: np.ndarray, mq: int):
+        if self.direct:
+            return self._qp_step_direct(w, lam_dyn, p, lbw, ubw, mq)
         prob, N, m = self.prob, self.N, self.m
-        qs = None if self.direct else self._qp(mq)
+        qs = self._qp(mq)
         sl = prob.p_slices
         theta, u_ref, q_u, az = p[sl["theta"]], p[sl["u_ref"]], p[sl["q_u"]], p[sl["az"]]
         ref = p[sl["ref"]].reshape(N + 1, 4)
@@ -249,12 +257,8 @@ class RTIBackend:
         lhs = np.einsum("kic,kc->ki", hs[:, :, :NA], pose)
         J = Js.reshape(NZ, N, NB).transpose(1, 0, 2)           # (N, row, col)
         d_lo, d_hi = lbw - w, ubw - w
-        if self.direct:
-            dw, lam_dyn_new, lam_hs = self._solve_direct(Hc, HNc, gs, gN, J, gap, hs, lhs,
-                                                        d_lo, d_hi, mq)
-        else:
-            dw, lam_dyn_new, lam_hs = self._solve_conic(qs, Hc, HNc, gs, gN, J, gap, hs, lhs,
-                                                       d_lo, d_hi, mq)
+        dw, lam_dyn_new, lam_hs = self._solve_conic(qs, Hc, HNc, gs, gN, J, gap, hs, lhs,
+                                                   d_lo, d_hi, mq)
         lam_full = np.zeros((N, m))
         lam_full[:, :mq] = lam_hs
         lam_g = np.concatenate([lam_dyn_new, lam_full.reshape(-1)])
@@ -263,6 +267,56 @@ class RTIBackend:
         gap_norm = float(np.max(np.abs(gap))) if gap.size else 0.0
         hs_viol = float(np.max(lhs - hs[:, :, NA], initial=0.0))
         return dw, lam_g, lam_x, cost, max(gap_norm, hs_viol)
+
+    def _qp_step_direct(self, w: np.ndarray, lam_dyn: np.ndarray, p: np.ndarray,
+                        lbw: np.ndarray, ubw: np.ndarray, mq: int):
+        """_qp_step on the HPIPM binding: the stage function's raw outputs go to C, which
+        mirrors the Hessian blocks and sets up and solves the QP (``OcpQP.solve_rti``),
+        the same QP as the CasADi conic path below builds with numpy."""
+        prob, N, m = self.prob, self.N, self.m
+        sl = prob.p_slices
+        theta, u_ref, q_u, az = p[sl["theta"]], p[sl["u_ref"]], p[sl["q_u"]], p[sl["az"]]
+        ref = p[sl["ref"]].reshape(N + 1, 4)
+        W = w[:N * NB].reshape(N, NB)
+        Hs, gs, Js, fz, ell = self._stage.call_raw(
+            W[:, :NZ].T, W[:, NZ:].T, lam_dyn.reshape(N, NZ).T, ref[:N].T,
+            np.full((1, N), u_ref), np.full((1, N), q_u), np.tile(theta[:, None], (1, N)),
+            np.tile(az[:, None], (1, N)))
+        HN, gN, ellN = self._term(w[N * NB:], ref[N], u_ref, q_u)
+        hs = np.ascontiguousarray(p[sl["hs"]])
+        args = (Hs, np.ascontiguousarray(HN), gs, gN, Js, fz, w, lbw, ubw, hs, m, NA, self.eps,
+                self._groups, self._groups_N)
+        if mq not in self._direct:
+            self._direct[mq] = OcpQP(N, NZ, NU, mq, HPIPM_OPTIONS["mode"],
+                                     HPIPM_OPTIONS["iter_max"], HPIPM_OPTIONS["res_g_max"],
+                                     self.soft_l1, self.soft_l2)
+        qp = self._direct[mq]
+        self.max_slack = 0.0
+        # while the hard problem stays infeasible, go straight to the relaxed QP (the
+        # exact penalty gives the hard solution again as soon as one exists)
+        status = -1 if (self._relaxing and mq > 0 and self.relax_l1 > 0) else qp.solve_rti(*args)
+        if status == -2:
+            raise np.linalg.LinAlgError("Hessian block not finite or QL did not converge")
+        if status != 0 and mq > 0 and self.relax_l1 > 0 and self._allow_relax:
+            # the hard QP has no solution: take the least-violation one (exact L1 penalty)
+            key = -mq
+            if key not in self._direct:
+                self._direct[key] = OcpQP(N, NZ, NU, mq, HPIPM_OPTIONS["mode"], 80,
+                                          HPIPM_OPTIONS["res_g_max"], self.relax_l1,
+                                          self.relax_l2)
+            qp = self._direct[key]
+            status = qp.solve_rti(*args)
+            if status == -2:
+                raise np.linalg.LinAlgError("Hessian block not finite or QL did not converge")
+            if status == 0:
+                self.max_slack = qp.max_slack
+                self.relaxed = self.max_slack > 1e-6
+                self._relaxing = self.relaxed
+        if status != 0:
+            raise RuntimeError(f"HPIPM returned status {status}")
+        lam_g = np.concatenate([self._pi_sign * qp.pi.reshape(-1), np.zeros(N * m)])
+        cost = float(np.sum(ell) + np.sum(ellN))
+        return qp.dw.copy(), lam_g, None, cost, float(max(qp.viol[0], qp.viol[1]))
 
     def _solve_conic(self, qs, Hc, HNc, gs, gN, J, gap, hs, lhs, d_lo, d_hi, mq):
         """The QP through CasADi's HPIPM interface (fallback when the binding is missing)."""
@@ -281,52 +335,6 @@ class RTIBackend:
         if not qs.fun.stats().get("success", False):
             raise RuntimeError("HPIPM did not converge")
         return x, lam_a[qs.dyn_rows], lam_a[qs.hs_rows].reshape(N, mq)
-
-    def _solve_direct(self, Hc, HNc, gs, gN, J, gap, hs, lhs, d_lo, d_hi, mq):
-        """The QP through the persistent HPIPM binding (:mod:`seaway.planning.hpipm_ocp`)."""
-        N = self.N
-        if mq not in self._direct:
-            self._direct[mq] = OcpQP(N, NZ, NU, mq, HPIPM_OPTIONS["mode"],
-                                     HPIPM_OPTIONS["iter_max"], HPIPM_OPTIONS["res_g_max"],
-                                     self.soft_l1, self.soft_l2)
-        qp = self._direct[mq]
-        col = (0, 2, 1)                      # per-stage matrices in column-major order
-        Q = np.concatenate([Hc[:, :NZ, :NZ].reshape(N, -1), HNc.reshape(1, -1)])
-        S = Hc[:, NZ:, :NZ].transpose(col).reshape(N, -1)
-        R = Hc[:, NZ:, NZ:].reshape(N, -1)
-        q = np.concatenate([gs[:NZ].T, gN[None, :]])
-        r = gs[NZ:].T
-        A = J[:, :, :NZ].transpose(col).reshape(N, -1)
-        B = J[:, :, NZ:].transpose(col).reshape(N, -1)
-        lo = d_lo[:N * NB].reshape(N, NB)
-        hi = d_hi[:N * NB].reshape(N, NB)
-        C = np.zeros((N, mq, NZ))
-        C[:, :, :NA] = hs[:, :, :NA]
-        lg = np.full((N, mq), -1e8)
-        ug = np.minimum(hs[:, :, NA] - lhs, 1e8)
-        args = (A, B, gap, Q, S, R, q, r, lo[:, NZ:], hi[:, NZ:], lo[0, :NZ], hi[0, :NZ],
-                C.transpose(col), lg, ug)
-        self.max_slack = 0.0
-        # while the hard problem stays infeasible, go straight to the relaxed QP (the
-        # exact penalty gives the hard solution again as soon as one exists)
-        status = -1 if (self._relaxing and mq > 0 and self.relax_l1 > 0) else qp.solve(*args)
-        if status != 0 and mq > 0 and self.relax_l1 > 0 and self._allow_relax:
-            # the hard QP has no solution: take the least-violation one (exact L1 penalty)
-            key = -mq
-            if key not in self._direct:
-                self._direct[key] = OcpQP(N, NZ, NU, mq, HPIPM_OPTIONS["mode"], 80,
-                                          HPIPM_OPTIONS["res_g_max"], self.relax_l1,
-                                          self.relax_l2)
-            qp = self._direct[key]
-            status = qp.solve(*args)
-            if status == 0:
-                self.max_slack = qp.max_slack
-                self.relaxed = self.max_slack > 1e-6
-                self._relaxing = self.relaxed
-        if status != 0:
-            raise RuntimeError(f"HPIPM returned status {status}")
-        dw = np.concatenate([np.hstack([qp.x[:N], qp.u]).reshape(-1), qp.x[N]])
-        return dw, self._pi_sign * qp.pi.reshape(-1), np.zeros((N, mq))
 
     def first_gap(self, w: np.ndarray, p: np.ndarray) -> float:
         """max |F(z_0, u_0) - z_1|: how far the plan's first stage is from what its first

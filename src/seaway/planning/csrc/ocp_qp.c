@@ -97,6 +97,24 @@ void seaway_ocp_free(void *h) {
     free(s);
 }
 
+/* Solve the QP set up in s; its status, iteration count and largest slack. */
+static int run_ipm(seaway_ocp *s, int *iter, double *max_slack) {
+    int N = s->N, ng = s->ng;
+    d_ocp_qp_ipm_solve(&s->qp, &s->sol, &s->arg, &s->ws);
+    int status = 0;
+    d_ocp_qp_ipm_get_status(&s->ws, &status);
+    d_ocp_qp_ipm_get_iter(&s->ws, iter);
+    *max_slack = 0.0;
+    if (s->soft) {
+        for (int k = 1; k <= N; ++k) {
+            d_ocp_qp_sol_get_su(k, &s->sol, s->slack_buf);
+            for (int i = 0; i < ng; ++i)
+                if (s->slack_buf[i] > *max_slack) *max_slack = s->slack_buf[i];
+        }
+    }
+    return status;
+}
+
 /* Arrays are stacked per stage: A (N, nx*nx), B (N, nx*nu), b (N, nx), Q (N+1, nx*nx),
  * S (N, nu*nx), R (N, nu*nu), q (N+1, nx), r (N, nu), lbu/ubu (N, nu), lbx0/ubx0 (nx),
  * C (N, ng*nx) for stages 1..N, lg/ug (N, ng). Outputs: x (N+1, nx), u (N, nu),
@@ -136,22 +154,124 @@ int seaway_ocp_solve(void *h, double *A, double *B, double *b, double *Q, double
             d_ocp_qp_set_ug(k, ug + (k - 1) * ng, &s->qp);
         }
     }
-    d_ocp_qp_ipm_solve(&s->qp, &s->sol, &s->arg, &s->ws);
-    int status = 0;
-    d_ocp_qp_ipm_get_status(&s->ws, &status);
-    d_ocp_qp_ipm_get_iter(&s->ws, iter);
+    int status = run_ipm(s, iter, max_slack);
     for (int k = 0; k <= N; ++k) d_ocp_qp_sol_get_x(k, &s->sol, x + k * nx);
     for (int k = 0; k < N; ++k) {
         d_ocp_qp_sol_get_u(k, &s->sol, u + k * nu);
         d_ocp_qp_sol_get_pi(k, &s->sol, pi + k * nx);
     }
-    *max_slack = 0.0;
-    if (s->soft) {
-        for (int k = 1; k <= N; ++k) {
-            d_ocp_qp_sol_get_su(k, &s->sol, s->slack_buf);
-            for (int i = 0; i < ng; ++i)
-                if (s->slack_buf[i] > *max_slack) *max_slack = s->slack_buf[i];
+    return status;
+}
+
+/* One SQP iteration's QP of the MPCC RTI backend (seaway.planning.rti), assembled here
+ * from the compiled stage function's raw outputs so that no numpy array is built per
+ * iteration. Stage k has z_k (nx) and u_k (nu), nb = nx + nu; w = [z_0 u_0 ... z_N].
+ *   Hraw: the N stage Hessians (nb x nb each, consecutive), mirrored here (seaway_mirror,
+ *         groups gsize/gidx) into Q, S, R; HN (nx x nx, row-major) with groups gsizeN/gidxN;
+ *   graw: the N stage gradients (nb each), gN (nx);
+ *   Jraw: the N dynamics Jacobians d f / d(z, u) (nx x nb each, column-major): A | B;
+ *   fraw: f(z_k, u_k) (nx each): the gaps b_k = f(z_k, u_k) - z_{k+1};
+ *   lbw/ubw: variable bounds (the QP's are their distance from w);
+ *   hs: (N, m, npose + 1) row-major half-spaces a'pose <= l for stages 1..N, the first
+ *       s->ng slots used, on the first npose entries of z_k.
+ * Outputs: dw (the step, laid out as w), pi (N x nx), *iter, *max_slack, and viol[0] the
+ * largest gap, viol[1] the largest half-space violation at w. Returns HPIPM's status,
+ * or -2 when a Hessian block is not finite or its eigendecomposition failed. */
+int seaway_rti_qp(void *h, const double *Hraw, const double *HN, const double *graw,
+                  const double *gN, const double *Jraw, const double *fraw, const double *w,
+                  const double *lbw, const double *ubw, const double *hs, int m, int npose,
+                  double eps, int ngrp, const int *gsize, const int *gidx, int ngrpN,
+                  const int *gsizeN, const int *gidxN, double *work, double *dw, double *pi,
+                  int *iter, double *max_slack, double *viol) {
+    seaway_ocp *s = h;
+    int N = s->N, nx = s->nx, nu = s->nu, ng = s->ng, nb = nx + nu;
+    int hsz = npose + 1;
+    double *Hc = work;                              /* N nb x nb, then nx x nx */
+    double *HNc = Hc + (size_t) N * nb * nb;
+    double *tmp = HNc + nx * nx;                     /* nb * nb + 4 nb scratch */
+    if (seaway_mirror(N, nb, Hraw, eps, Hc, ngrp, gsize, gidx) < 0) return -2;
+    if (seaway_mirror(1, nx, HN, eps, HNc, ngrpN, gsizeN, gidxN) < 0) return -2;
+    double gap_max = 0.0, hs_max = 0.0;
+    for (int k = 0; k < N; ++k) {
+        const double *Hk = Hc + (size_t) k * nb * nb;   /* symmetric, row-major */
+        const double *zk = w + (size_t) k * nb, *zn = w + (size_t) (k + 1) * nb;
+        double *Q = tmp, *S = tmp + nx * nx, *R = S + nu * nx, *b = R + nu * nu;
+        double *lo = b + nx, *hi = lo + nu;
+        for (int j = 0; j < nx; ++j)
+            for (int i = 0; i < nx; ++i) Q[j * nx + i] = Hk[i * nb + j];
+        for (int j = 0; j < nx; ++j)
+            for (int i = 0; i < nu; ++i) S[j * nu + i] = Hk[(nx + i) * nb + j];
+        for (int j = 0; j < nu; ++j)
+            for (int i = 0; i < nu; ++i) R[j * nu + i] = Hk[(nx + i) * nb + nx + j];
+        for (int i = 0; i < nx; ++i) {
+            b[i] = fraw[k * nx + i] - zn[i];
+            double a = b[i] < 0 ? -b[i] : b[i];
+            if (a > gap_max) gap_max = a;
         }
+        for (int i = 0; i < nu; ++i) {
+            lo[i] = lbw[k * nb + nx + i] - zk[nx + i];
+            hi[i] = ubw[k * nb + nx + i] - zk[nx + i];
+        }
+        const double *Jk = Jraw + (size_t) k * nx * nb;
+        d_ocp_qp_set_A(k, (double *) Jk, &s->qp);
+        d_ocp_qp_set_B(k, (double *) (Jk + nx * nx), &s->qp);
+        d_ocp_qp_set_b(k, b, &s->qp);
+        d_ocp_qp_set_Q(k, Q, &s->qp);
+        d_ocp_qp_set_S(k, S, &s->qp);
+        d_ocp_qp_set_R(k, R, &s->qp);
+        d_ocp_qp_set_q(k, (double *) (graw + (size_t) k * nb), &s->qp);
+        d_ocp_qp_set_r(k, (double *) (graw + (size_t) k * nb + nx), &s->qp);
+        d_ocp_qp_set_idxbu(k, s->idxbu, &s->qp);
+        d_ocp_qp_set_lbu(k, lo, &s->qp);
+        d_ocp_qp_set_ubu(k, hi, &s->qp);
+        if (k == 0) {
+            for (int i = 0; i < nx; ++i) {
+                lo[i] = lbw[i] - w[i];
+                hi[i] = ubw[i] - w[i];
+            }
+            d_ocp_qp_set_idxbx(0, s->idxbx, &s->qp);
+            d_ocp_qp_set_lbx(0, lo, &s->qp);
+            d_ocp_qp_set_ubx(0, hi, &s->qp);
+        }
+    }
+    {
+        double *Q = tmp;
+        for (int j = 0; j < nx; ++j)
+            for (int i = 0; i < nx; ++i) Q[j * nx + i] = HNc[i * nx + j];
+        d_ocp_qp_set_Q(N, Q, &s->qp);
+        d_ocp_qp_set_q(N, (double *) gN, &s->qp);
+    }
+    if (ng > 0) {
+        double *C = tmp, *lg = C + ng * nx, *ug = lg + ng, *D = ug + ng;
+        for (int i = 0; i < ng * nu; ++i) D[i] = 0.0;
+        for (int k = 1; k <= N; ++k) {
+            const double *zk = w + (size_t) k * nb;
+            for (int i = 0; i < ng * nx; ++i) C[i] = 0.0;
+            for (int i = 0; i < ng; ++i) {
+                const double *row = hs + ((size_t) (k - 1) * m + i) * hsz;
+                double lhs = 0.0;
+                for (int c = 0; c < npose; ++c) {
+                    C[c * ng + i] = row[c];
+                    lhs += row[c] * zk[c];
+                }
+                double up = row[npose] - lhs;
+                if (-up > hs_max) hs_max = -up;
+                lg[i] = -1e8;
+                ug[i] = up < 1e8 ? up : 1e8;
+            }
+            if (k < N) d_ocp_qp_set_D(k, D, &s->qp);
+            d_ocp_qp_set_C(k, C, &s->qp);
+            d_ocp_qp_set_lg(k, lg, &s->qp);
+            d_ocp_qp_set_ug(k, ug, &s->qp);
+        }
+    }
+    viol[0] = gap_max;
+    viol[1] = hs_max;
+    int status = run_ipm(s, iter, max_slack);
+    for (int k = 0; k <= N; ++k) d_ocp_qp_sol_get_x(k, &s->sol, dw + (size_t) k * nb);
+    for (int k = 0; k < N; ++k) {
+        d_ocp_qp_sol_get_u(k, &s->sol, dw + (size_t) k * nb + nx);
+        d_ocp_qp_sol_get_pi(k, &s->sol, pi + k * nx);
     }
     return status;
 }
