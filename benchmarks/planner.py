@@ -101,6 +101,22 @@ def speed_probe_ms() -> float:
     return round(float(np.median(times)), 2)
 
 
+def per_step_minimum(results: list) -> dict | None:
+    """Statistics of each step's fastest solve over repeated runs of one scenario, or
+    None unless there are two runs or more doing the same work (the same iterations at
+    every step: the planner is deterministic). On a virtual machine whose speed changes
+    from one second to the next, a step's minimum over runs is the time its work takes
+    at the machine's own speed, as ``timeit`` takes the minimum of its repeats; the
+    per-run statistics beside it keep the slowdowns in."""
+    if len(results) < 2:
+        return None
+    its = [np.asarray(r.logs["iterations"]) for r in results]
+    if any(len(i) != len(its[0]) or not np.array_equal(i, its[0]) for i in its[1:]):
+        return None
+    return _stats(np.min(np.vstack([np.asarray(r.logs["solve_ms"]) for r in results]),
+                         axis=0))
+
+
 def _median_stats(runs: list[dict]) -> dict:
     return {k: round(float(np.median([r[k] for r in runs])), 3) for k in runs[0]}
 
@@ -124,6 +140,7 @@ def timing(backends: tuple[str, ...], counts: tuple[int, ...], duration: float,
             res, wall = runs[0]
             solve_runs = [_stats(r.logs["solve_ms"]) | {"probe_ms": pr}
                           for (r, _), pr in zip(runs, probes, strict=True)]
+            per_step = per_step_minimum([r for r, _ in runs])
             step_runs = [_stats(r.solve_ms) for r, _ in runs]
             rows.append({"n_o": n, "backend": b, "steps": len(res.t), "runs": len(runs),
                          "constrained_mean": round(float(np.mean(res.logs["n_constrained"])), 2),
@@ -132,9 +149,12 @@ def timing(backends: tuple[str, ...], counts: tuple[int, ...], duration: float,
                                                               dtype=int)).tolist(),
                          "solve_ms": _median_stats(solve_runs), "solve_ms_runs": solve_runs,
                          "step_ms": _median_stats(step_runs),
+                         "solve_ms_step_min": per_step,
                          "failures": int(sum(s != "ok" for s in res.status)),
                          "collided": bool(res.collisions), "wall_s": round(wall, 2)})
             p99s = ", ".join(f"{r['p99']:.2f} ({r['probe_ms']:.0f})" for r in solve_runs)
+            if per_step:
+                p99s += f"; per-step minimum over runs: p99 {per_step['p99']:.2f}"
             print(f"n_o={n:2d} {b:5s} solve median {rows[-1]['solve_ms']['median']:7.2f} "
                   f"p99 {rows[-1]['solve_ms']['p99']:7.2f} ms (runs, probe ms: {p99s}) | step "
                   f"median "
@@ -209,9 +229,10 @@ def tables(path: str) -> str:
     """The two Markdown tables of docs/planner.md from a bench/planner.json."""
     d = json.loads(Path(path).read_text())
     by = {(r["n_o"], r["backend"]): r for r in d["timing"]}
-    lines = ["| n_o | RTI solve median / p99 (ms) | RTI p99 per run (ms) | RTI step median (ms) "
+    lines = ["| n_o | RTI solve median / p99 (ms) | RTI p99 per run (ms) | RTI per-step minimum "
+             "over runs: median / p99 (ms) | RTI step median (ms) "
              "| IPOPT solve median / p99 (ms) | RTI relaxed or failed steps | IPOPT failed "
-             "steps | collision RTI / IPOPT |", "|---|---|---|---|---|---|---|---|"]
+             "steps | collision RTI / IPOPT |", "|---|---|---|---|---|---|---|---|---|"]
     for n in sorted({k[0] for k in by}):
         r, i = by.get((n, "rti")), by.get((n, "ipopt"))
         if r is None or i is None:
@@ -220,8 +241,11 @@ def tables(path: str) -> str:
         runs = r.get("solve_ms_runs") or [r["solve_ms"]]
         p99s = sorted(x["p99"] for x in runs)
         spread = f"{p99s[0]:.1f}–{p99s[-1]:.1f}" if len(p99s) > 1 else f"{p99s[0]:.1f}"
+        mn = r.get("solve_ms_step_min")
+        mn = f"{mn['median']:.2f} / {mn['p99']:.2f}" if mn else "–"
         lines.append(f"| {n} | {r['solve_ms']['median']:.2f} / {r['solve_ms']['p99']:.2f} | "
-                     f"{spread} | {r['step_ms']['median']:.2f} | {i['solve_ms']['median']:.1f} / "
+                     f"{spread} | {mn} | {r['step_ms']['median']:.2f} | "
+                     f"{i['solve_ms']['median']:.1f} / "
                      f"{i['solve_ms']['p99']:.0f} | {r['failures']} | {i['failures']} | {yn} |")
     lines += ["", "| scenario | backend | collided | min clearance (m) | hull clearance (m) "
               "| cross-track mean (m) | relaxed / failed steps | solve median (ms) | failing "

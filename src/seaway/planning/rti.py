@@ -283,9 +283,11 @@ class RTIBackend:
             np.full((1, N), u_ref), np.full((1, N), q_u), np.tile(theta[:, None], (1, N)),
             np.tile(az[:, None], (1, N)))
         HN, gN, ellN = self._term(w[N * NB:], ref[N], u_ref, q_u)
-        hs = np.ascontiguousarray(p[sl["hs"]])
-        args = (Hs, np.ascontiguousarray(HN), gs, gN, Js, fz, w, lbw, ubw, hs, m, NA, self.eps,
-                self._groups, self._groups_N)
+        # C reads these by address: contiguous float64 (no copies when they are already)
+        c64 = np.ascontiguousarray
+        args = (Hs, c64(HN, dtype=float), gs, c64(gN, dtype=float), Js, fz, c64(w, dtype=float),
+                c64(lbw, dtype=float), c64(ubw, dtype=float), c64(p[sl["hs"]], dtype=float), m,
+                NA, self.eps, self._groups, self._groups_N)
         if mq not in self._direct:
             self._direct[mq] = OcpQP(N, NZ, NU, mq, HPIPM_OPTIONS["mode"],
                                      HPIPM_OPTIONS["iter_max"], HPIPM_OPTIONS["res_g_max"],
