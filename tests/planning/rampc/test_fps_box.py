@@ -34,3 +34,21 @@ def test_a_box_outside_the_fault_set_is_kept():
     tb, eta = fps_box(_flags((0.0, 0.0, 0.9), (0.4, 0.4, 1.0)))
     np.testing.assert_allclose(tb, (0.2, 0.2, 0.95))
     np.testing.assert_allclose(eta, (0.2, 0.2, 0.05))
+
+
+def test_an_isolated_fault_is_single_the_others_healthy():
+    # right lost at 52 s in the six-ship run: the FPS box [0, 1] x [0, 0.434] x [0.776, 1]
+    # gives left in [0.566, 1] by (6.4) alone; isolated as right, left and bow are healthy
+    flags = _flags((0.0, 0.0, 0.776), (1.0, 0.434, 1.0))
+    tb, eta = fps_box(flags)
+    np.testing.assert_allclose(tb, (0.783, 0.217, 0.888))
+    np.testing.assert_allclose(eta, (0.217, 0.217, 0.112))
+    tb, eta = fps_box(flags, "right")
+    np.testing.assert_allclose(tb, (1.0, 0.217, 1.0))
+    np.testing.assert_allclose(eta, (0.0, 0.217, 0.0))
+
+
+def test_an_isolation_the_box_contradicts_keeps_the_box():
+    # the box excludes a healthy left thruster: not a single right fault, keep (6.4)'s box
+    flags = _flags((0.5, 0.0, 0.9), (0.8, 0.4, 1.0))
+    np.testing.assert_allclose(fps_box(flags, "right")[0], fps_box(flags)[0])

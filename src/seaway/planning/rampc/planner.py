@@ -55,15 +55,28 @@ class RAMPCSettings:
     plan_halfspaces: bool = False
 
 
-def fps_box(flags: dict) -> tuple[np.ndarray, np.ndarray] | None:
+def fps_box(flags: dict, isolated: str | None = None) -> tuple[np.ndarray, np.ndarray] | None:
     """(theta_bar, eta) of (6.19) from a set-membership diagnoser's flags, or None: the
-    bounding box of the diagnoser's FPS box intersected with the fault set (6.4)."""
+    bounding box of the diagnoser's FPS box intersected with the fault set (6.4).
+
+    ``isolated``: the thruster the diagnoser isolated. A fault isolated in thruster i is a
+    single fault (the hypothesis of (6.4) and of the contingency plans): the others are
+    healthy, theta_j = 1, wherever the FPS box still holds 1 for them; a box that
+    excludes it (a multiple fault) is kept as it is. Without this the box's bounding box
+    of (6.4) keeps two-thruster partial faults in the primary plan (a lost right azimuth
+    left the left one in [0.57, 1] with eta 0.22 for good: the tube outgrew its bound
+    whenever the plan used thrust, the least-violation plans applied none, and without
+    thrust the diagnoser learned nothing more; docs/rampc.md)."""
     try:
         lo = np.array([flags[f"fps_lo_{t}"] for t in THRUSTER_NAMES], dtype=float)
         hi = np.array([flags[f"fps_hi_{t}"] for t in THRUSTER_NAMES], dtype=float)
     except KeyError:
         return None
     lo, hi = np.clip(lo, 0.0, 1.0), np.clip(hi, 0.0, 1.0)
+    if isolated in THRUSTER_NAMES:
+        others = np.array([t != isolated for t in THRUSTER_NAMES])
+        if np.all(hi[others] >= 1.0 - 1e-9):
+            lo[others] = hi[others] = 1.0
     # the feasible set lies in the prior set Theta_0 = {theta in [0, 1]^3: sum theta >= 2}
     # (6.4), the hull of the single faults: theta_i >= 2 - sum_{j != i} hi_j. Once a
     # thruster is known to be nearly lost the others are known nearly healthy (hi_l =
@@ -193,7 +206,7 @@ class RAMPCPlanner(MPCCPlanner):
         self.prob                                  # noqa: B018 (builds it at the first step)
         sd = self._prepare(obs)
         health = obs.health
-        box = fps_box(dict(health.flags))
+        box = fps_box(dict(health.flags), health.isolated_as or None)
         theta_bar, eta = box if box is not None else (HEALTHY.copy(), np.zeros(3))
         self.theta = theta_bar
         newly = bool(health.isolated_as) and not self._isolated

@@ -91,10 +91,10 @@ class RAMPCWeights:
     q_lateral: float = MPCCWeights.q_azimuth / 16.0
     #: the terminal cost: what the terminal lateral velocity alone would add to the
     #: contouring cost (3.3) over this many seconds past the horizon (``terminal_cost``);
-    #: 0 (the default): none. 6.25 s (16 steps looking as far as chapter 3's 41) passes
-    #: every COLREG check of the chapter-6 campaign but relaxes 73 % more steps and left
-    #: one run stalled at zero thrust (docs/rampc.md)
-    terminal_lookahead_s: float = 0.0
+    #: 0: none. The default, 6.25 s (16 steps looking as far as chapter 3's 41), passes
+    #: every COLREG check of the chapter-6 campaign (103 of 108 runs without it) and
+    #: relaxes 24 % more steps (docs/rampc.md)
+    terminal_lookahead_s: float = 6.25
 
 
 def terminal_slopes(u: float, heading_error: float) -> tuple[float, float]:
