@@ -1,24 +1,14 @@
 """The planner benchmark's statistics (benchmarks/planner.py)."""
 
-import importlib.util
-import sys
-from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[2]
-
 
 @pytest.fixture(scope="module")
-def bench():
-    spec = importlib.util.spec_from_file_location("planner_bench",
-                                                  ROOT / "benchmarks" / "planner.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault("planner_bench", mod)
-    spec.loader.exec_module(mod)
-    return mod
+def bench(benchmark_module):
+    return benchmark_module("planner")
 
 
 def _run(ms, its):

@@ -1,20 +1,11 @@
 """The chapter-6 page's per-run comparison (benchmarks/validation_ch6.py)."""
 
-import importlib.util
-from pathlib import Path
-
 import pytest
-
-ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")
-def vch6():
-    spec = importlib.util.spec_from_file_location("validation_ch6",
-                                                  ROOT / "benchmarks" / "validation_ch6.py")
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
+def vch6(benchmark_module):
+    return benchmark_module("validation_ch6")
 
 
 def _rows(clear: dict[str, tuple[float, float, float]]) -> list[dict]:
