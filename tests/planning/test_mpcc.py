@@ -198,6 +198,47 @@ def test_hpipm_binding_matches_casadi_conic(model):
     np.testing.assert_allclose(plans[True], plans[False], atol=1e-6)
 
 
+def test_direct_qp_step_matches_conic_with_a_free_initial_state(model):
+    """The C-assembled QP (OcpQP.solve_rti) is the numpy-assembled one of CasADi's conic
+    path, also where the initial state is boxed rather than fixed (its bounds are not
+    the inputs' ones) and with a nonzero multiplier guess (indefinite blocks). x and s
+    stay fixed: moving both along the straight path costs nothing but the mirrored eps,
+    so the two solvers may differ along that flat direction by their tolerance."""
+    from seaway.planning.rti import RTIBackend
+
+    path = waypoint_path([[0, 0], [100, 0]])
+    ship = ObstacleState("OV", 18.0, 3.0, -math.pi / 2 - 0.3, 1.0, 1.25, 0.29)
+    pl = MPCCPlanner(model, path, 1.0, 0.25, MPCCSettings(
+        size=ProblemSize(horizon=20, max_ships=2), backend="rti"))
+    if not pl.backend.direct:
+        pytest.skip("no C compiler: the binding is not available")
+    seen = {}
+    solve = pl.backend.solve
+
+    def record(p, lbw, ubw, warm):
+        seen.update(p=p.copy(), lbw=lbw.copy(), ubw=ubw.copy(), w=warm.w.copy())
+        return solve(p, lbw, ubw, warm)
+
+    pl.backend.solve = record
+    pl.step(_obs(0.0, [0, 0, 0.05, 0.9, 0, 0], [ship]))
+    lbw, ubw = seen["lbw"].copy(), seen["ubw"].copy()
+    lbw[1:6] -= np.linspace(0.05, 0.4, 5)            # a box about y0..r0, not a point
+    ubw[1:6] += np.linspace(0.3, 0.02, 5)
+    w = np.clip(seen["w"], lbw, ubw)
+    lam = np.random.default_rng(0).normal(scale=5.0, size=pl.prob.n_dyn)
+    hs = seen["p"][pl.prob.p_slices["hs"]].reshape(pl.prob.N, pl.prob.m, 4)
+    mq = int(np.count_nonzero(np.any(hs[:, :, :3] != 0.0, axis=(0, 2))))
+    out = {}
+    for direct in (True, False):
+        be = RTIBackend(pl.prob, use_direct=direct)
+        out[direct] = be._qp_step(w, lam, seen["p"], lbw, ubw, be._slots(mq))
+    np.testing.assert_allclose(out[True][0], out[False][0], atol=1e-6)     # the step
+    np.testing.assert_allclose(out[True][1][:pl.prob.n_dyn], out[False][1][:pl.prob.n_dyn],
+                               atol=1e-5)                                  # multipliers
+    assert out[True][3] == pytest.approx(out[False][3], rel=1e-12)         # cost
+    assert out[True][4] == pytest.approx(out[False][4], rel=1e-12)         # violation
+
+
 def test_rti_iterates_more_only_when_a_constraint_changes_the_plan(model):
     """One RTI iteration lags the converged plan when a ship's constraint appears; the
     extra iterations (rti_iterations, rti_step_tol) close most of that gap, and a step

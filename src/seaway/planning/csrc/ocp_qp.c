@@ -188,7 +188,7 @@ int seaway_rti_qp(void *h, const double *Hraw, const double *HN, const double *g
     int hsz = npose + 1;
     double *Hc = work;                              /* N nb x nb, then nx x nx */
     double *HNc = Hc + (size_t) N * nb * nb;
-    double *tmp = HNc + nx * nx;                     /* nb * nb + 4 nb scratch */
+    double *tmp = HNc + nx * nx;        /* nb * nb + 4 nb scratch (OcpQP._work) */
     if (seaway_mirror(N, nb, Hraw, eps, Hc, ngrp, gsize, gidx) < 0) return -2;
     if (seaway_mirror(1, nx, HN, eps, HNc, ngrpN, gsizeN, gidxN) < 0) return -2;
     double gap_max = 0.0, hs_max = 0.0;
@@ -224,14 +224,15 @@ int seaway_rti_qp(void *h, const double *Hraw, const double *HN, const double *g
         d_ocp_qp_set_idxbu(k, s->idxbu, &s->qp);
         d_ocp_qp_set_lbu(k, lo, &s->qp);
         d_ocp_qp_set_ubu(k, hi, &s->qp);
-        if (k == 0) {
+        if (k == 0) {                  /* x_0's box: nx entries, past the inputs' */
+            double *lo0 = hi + nu, *hi0 = lo0 + nx;
             for (int i = 0; i < nx; ++i) {
-                lo[i] = lbw[i] - w[i];
-                hi[i] = ubw[i] - w[i];
+                lo0[i] = lbw[i] - w[i];
+                hi0[i] = ubw[i] - w[i];
             }
             d_ocp_qp_set_idxbx(0, s->idxbx, &s->qp);
-            d_ocp_qp_set_lbx(0, lo, &s->qp);
-            d_ocp_qp_set_ubx(0, hi, &s->qp);
+            d_ocp_qp_set_lbx(0, lo0, &s->qp);
+            d_ocp_qp_set_ubx(0, hi0, &s->qp);
         }
     }
     {
