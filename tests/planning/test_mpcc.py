@@ -198,6 +198,18 @@ def test_hpipm_binding_matches_casadi_conic(model):
     np.testing.assert_allclose(plans[True], plans[False], atol=1e-6)
 
 
+def _rti_planner_with_a_crossing_ship(model):
+    """An RTI planner (N = 20) on a straight path and a ship crossing it 18 m ahead; skips
+    the test where the HPIPM binding cannot be compiled."""
+    path = waypoint_path([[0, 0], [100, 0]])
+    ship = ObstacleState("OV", 18.0, 3.0, -math.pi / 2 - 0.3, 1.0, 1.25, 0.29)
+    pl = MPCCPlanner(model, path, 1.0, 0.25, MPCCSettings(
+        size=ProblemSize(horizon=20, max_ships=2), backend="rti"))
+    if not pl.backend.direct:
+        pytest.skip("no C compiler: the binding is not available")
+    return pl, ship
+
+
 def test_direct_qp_step_matches_conic_with_a_free_initial_state(model):
     """The C-assembled QP (OcpQP.solve_rti) is the numpy-assembled one of CasADi's conic
     path, also where the initial state is boxed rather than fixed (its bounds are not
@@ -206,12 +218,7 @@ def test_direct_qp_step_matches_conic_with_a_free_initial_state(model):
     so the two solvers may differ along that flat direction by their tolerance."""
     from seaway.planning.rti import RTIBackend
 
-    path = waypoint_path([[0, 0], [100, 0]])
-    ship = ObstacleState("OV", 18.0, 3.0, -math.pi / 2 - 0.3, 1.0, 1.25, 0.29)
-    pl = MPCCPlanner(model, path, 1.0, 0.25, MPCCSettings(
-        size=ProblemSize(horizon=20, max_ships=2), backend="rti"))
-    if not pl.backend.direct:
-        pytest.skip("no C compiler: the binding is not available")
+    pl, ship = _rti_planner_with_a_crossing_ship(model)
     seen = {}
     solve = pl.backend.solve
 
@@ -429,12 +436,7 @@ def test_rti_steps_leave_no_cyclic_garbage(model):
     solves (ndarray.ctypes.data_as makes a cycle per call)."""
     import gc
 
-    path = waypoint_path([[0, 0], [100, 0]])
-    ship = ObstacleState("OV", 18.0, 3.0, -math.pi / 2 - 0.3, 1.0, 1.25, 0.29)
-    pl = MPCCPlanner(model, path, 1.0, 0.25, MPCCSettings(
-        size=ProblemSize(horizon=20, max_ships=2), backend="rti"))
-    if not pl.backend.direct:
-        pytest.skip("no C compiler: the binding is not available")
+    pl, ship = _rti_planner_with_a_crossing_ship(model)
     pl.step(_obs(0.0, [0, 0, 0.05, 0.9, 0, 0], [ship]))        # builds what is cached
     gc.collect()
     was = gc.isenabled()
