@@ -30,11 +30,8 @@ def _library() -> ctypes.CDLL | None:
     lib.seaway_ocp_create.restype = ctypes.c_void_p
     lib.seaway_ocp_create.argtypes = [ctypes.c_int] * 6 + [ctypes.c_double] * 3
     lib.seaway_ocp_free.argtypes = [ctypes.c_void_p]
-    lib.seaway_ocp_solve.restype = ctypes.c_int
     # buffers go by address (ints): ndarray.ctypes.data_as makes a reference cycle per
     # call, whose garbage set off 40 ms garbage-collector passes inside solves
-    lib.seaway_ocp_solve.argtypes = [ctypes.c_void_p] * 19 + [
-        ctypes.POINTER(ctypes.c_int), _DP]
     vp, ci = ctypes.c_void_p, ctypes.c_int
     lib.seaway_rti_qp.restype = ci
     lib.seaway_rti_qp.argtypes = [vp] * 11 + [ci, ci, ctypes.c_double, ci, vp, vp, ci, vp,
@@ -64,13 +61,9 @@ class OcpQP:
                                         soft_l2)
         self.max_slack = 0.0
         self._slack = ctypes.c_double(0.0)
-        self.x = np.zeros((N + 1, nx))
-        self.u = np.zeros((N, nu))
         self.pi = np.zeros((N, nx))
-        self._out = [a.ctypes.data for a in (self.x, self.u, self.pi)]
         self.iterations = 0
         self._iter = ctypes.c_int(0)
-        self._empty = np.zeros(1)
         nb = nx + nu
         self._work = np.zeros(N * nb * nb + nx * nx + nb * nb + 4 * nb + ng * (nb + 2))
         self.dw = np.zeros(N * nb + nx)
@@ -81,22 +74,6 @@ class OcpQP:
         if h:
             self.lib.seaway_ocp_free(h)
             self._h = None
-
-    def solve(self, A, B, b, Q, S, R, q, r, lbu, ubu, lbx0, ubx0, C, lg, ug) -> int:
-        """All arrays C-contiguous float64, stacked per stage, each stage's matrix in
-        column-major order (see csrc/ocp_qp.c). Returns HPIPM's status (0 = solved)."""
-        arrs = [np.ascontiguousarray(a, dtype=float) for a in
-                (A, B, b, Q, S, R, q, r, lbu, ubu, lbx0, ubx0)]
-        if self.ng:
-            arrs += [np.ascontiguousarray(a, dtype=float) for a in (C, lg, ug)]
-        else:
-            arrs += [self._empty] * 3
-        status = self.lib.seaway_ocp_solve(self._h, *[a.ctypes.data for a in arrs],
-                                           self._out[0], self._out[1], self._out[2],
-                                           ctypes.byref(self._iter), ctypes.byref(self._slack))
-        self.iterations = int(self._iter.value)
-        self.max_slack = float(self._slack.value)
-        return int(status)
 
     def solve_rti(self, H, HN, g, gN, J, f, w, lbw, ubw, hs, m: int, npose: int, eps: float,
                   groups: tuple[np.ndarray, np.ndarray], groups_N: tuple[np.ndarray, np.ndarray]
@@ -113,7 +90,7 @@ class OcpQP:
             hs.ctypes.data, m, npose, eps, len(groups[0]), groups[0].ctypes.data,
             groups[1].ctypes.data, len(groups_N[0]), groups_N[0].ctypes.data,
             groups_N[1].ctypes.data, self._work.ctypes.data, self.dw.ctypes.data,
-            self._out[2], ctypes.byref(self._iter), ctypes.byref(self._slack),
+            self.pi.ctypes.data, ctypes.byref(self._iter), ctypes.byref(self._slack),
             self.viol.ctypes.data)
         self.iterations = int(self._iter.value)
         self.max_slack = float(self._slack.value)

@@ -230,24 +230,30 @@ class RTIBackend:
         return self.m
 
     # -- one linearization + QP ----------------------------------------------------
+    def _stage_args(self, w: np.ndarray, lam_dyn: np.ndarray, p: np.ndarray
+                    ) -> tuple[tuple, tuple]:
+        """The arguments of the mapped stage function and of the terminal one at w."""
+        N, sl = self.N, self.prob.p_slices
+        theta, u_ref, q_u, az = p[sl["theta"]], p[sl["u_ref"]], p[sl["q_u"]], p[sl["az"]]
+        ref = p[sl["ref"]].reshape(N + 1, 4)
+        W = w[:N * NB].reshape(N, NB)
+        stage = (W[:, :NZ].T, W[:, NZ:].T, lam_dyn.reshape(N, NZ).T, ref[:N].T,
+                 np.full((1, N), u_ref), np.full((1, N), q_u), np.tile(theta[:, None], (1, N)),
+                 np.tile(az[:, None], (1, N)))
+        return stage, (w[N * NB:], ref[N], u_ref, q_u)
+
     def _qp_step(self, w: np.ndarray, lam_dyn: np.ndarray, p: np.ndarray, lbw: np.ndarray,
                  ubw: np.ndarray, mq: int):
         if self.direct:
             return self._qp_step_direct(w, lam_dyn, p, lbw, ubw, mq)
         prob, N, m = self.prob, self.N, self.m
         qs = self._qp(mq)
-        sl = prob.p_slices
-        theta, u_ref, q_u, az = p[sl["theta"]], p[sl["u_ref"]], p[sl["q_u"]], p[sl["az"]]
-        ref = p[sl["ref"]].reshape(N + 1, 4)
-        hs = p[sl["hs"]].reshape(N, m, HS)[:, :mq]
+        hs = p[prob.p_slices["hs"]].reshape(N, m, HS)[:, :mq]
         W = w[:N * NB].reshape(N, NB)
-        Z, U = W[:, :NZ], W[:, NZ:]
-        zN = w[N * NB:]
-        Hs, gs, Js, fz, ell = self._stage(Z.T, U.T, lam_dyn.reshape(N, NZ).T, ref[:N].T,
-                                          np.full((1, N), u_ref), np.full((1, N), q_u),
-                                          np.tile(theta[:, None], (1, N)),
-                                          np.tile(az[:, None], (1, N)))
-        HN, gN, ellN = self._term(zN, ref[N], u_ref, q_u)
+        Z, zN = W[:, :NZ], w[N * NB:]
+        stage_args, term_args = self._stage_args(w, lam_dyn, p)
+        Hs, gs, Js, fz, ell = self._stage(*stage_args)
+        HN, gN, ellN = self._term(*term_args)
         # exact Hessian blocks, convexified by eigenvalue mirroring (|lambda| >= eps)
         Hc = self._mirror(Hs.reshape(NB, N, NB).transpose(1, 2, 0))
         HNc = self._mirror_N(HN[None])[0]
@@ -275,14 +281,9 @@ class RTIBackend:
         the same QP as the CasADi conic path below builds with numpy."""
         prob, N, m = self.prob, self.N, self.m
         sl = prob.p_slices
-        theta, u_ref, q_u, az = p[sl["theta"]], p[sl["u_ref"]], p[sl["q_u"]], p[sl["az"]]
-        ref = p[sl["ref"]].reshape(N + 1, 4)
-        W = w[:N * NB].reshape(N, NB)
-        Hs, gs, Js, fz, ell = self._stage.call_raw(
-            W[:, :NZ].T, W[:, NZ:].T, lam_dyn.reshape(N, NZ).T, ref[:N].T,
-            np.full((1, N), u_ref), np.full((1, N), q_u), np.tile(theta[:, None], (1, N)),
-            np.tile(az[:, None], (1, N)))
-        HN, gN, ellN = self._term(w[N * NB:], ref[N], u_ref, q_u)
+        stage_args, term_args = self._stage_args(w, lam_dyn, p)
+        Hs, gs, Js, fz, ell = self._stage.call_raw(*stage_args)
+        HN, gN, ellN = self._term(*term_args)
         # C reads these by address: contiguous float64 (no copies when they are already)
         c64 = np.ascontiguousarray
         args = (Hs, c64(HN, dtype=float), gs, c64(gN, dtype=float), Js, fz, c64(w, dtype=float),
@@ -296,9 +297,13 @@ class RTIBackend:
         self.max_slack = 0.0
         # while the hard problem stays infeasible, go straight to the relaxed QP (the
         # exact penalty gives the hard solution again as soon as one exists)
-        status = -1 if (self._relaxing and mq > 0 and self.relax_l1 > 0) else qp.solve_rti(*args)
-        if status == -2:
-            raise np.linalg.LinAlgError("Hessian block not finite or QL did not converge")
+        def solve(qp: OcpQP) -> int:
+            status = qp.solve_rti(*args)
+            if status == -2:
+                raise np.linalg.LinAlgError("Hessian block not finite or QL did not converge")
+            return status
+
+        status = -1 if (self._relaxing and mq > 0 and self.relax_l1 > 0) else solve(qp)
         if status != 0 and mq > 0 and self.relax_l1 > 0 and self._allow_relax:
             # the hard QP has no solution: take the least-violation one (exact L1 penalty)
             key = -mq
@@ -307,9 +312,7 @@ class RTIBackend:
                                           HPIPM_OPTIONS["res_g_max"], self.relax_l1,
                                           self.relax_l2)
             qp = self._direct[key]
-            status = qp.solve_rti(*args)
-            if status == -2:
-                raise np.linalg.LinAlgError("Hessian block not finite or QL did not converge")
+            status = solve(qp)
             if status == 0:
                 self.max_slack = qp.max_slack
                 self.relaxed = self.max_slack > 1e-6

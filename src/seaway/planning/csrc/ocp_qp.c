@@ -115,54 +115,6 @@ static int run_ipm(seaway_ocp *s, int *iter, double *max_slack) {
     return status;
 }
 
-/* Arrays are stacked per stage: A (N, nx*nx), B (N, nx*nu), b (N, nx), Q (N+1, nx*nx),
- * S (N, nu*nx), R (N, nu*nu), q (N+1, nx), r (N, nu), lbu/ubu (N, nu), lbx0/ubx0 (nx),
- * C (N, ng*nx) for stages 1..N, lg/ug (N, ng). Outputs: x (N+1, nx), u (N, nu),
- * pi (N, nx), *max_slack the largest constraint violation the slacks took up.
- * Returns HPIPM's status (0 = solved); *iter gets the iteration count. */
-int seaway_ocp_solve(void *h, double *A, double *B, double *b, double *Q, double *S,
-                     double *R, double *q, double *r, double *lbu, double *ubu,
-                     double *lbx0, double *ubx0, double *C, double *lg, double *ug,
-                     double *x, double *u, double *pi, int *iter, double *max_slack) {
-    seaway_ocp *s = h;
-    int N = s->N, nx = s->nx, nu = s->nu, ng = s->ng;
-    for (int k = 0; k < N; ++k) {
-        d_ocp_qp_set_A(k, A + k * nx * nx, &s->qp);
-        d_ocp_qp_set_B(k, B + k * nx * nu, &s->qp);
-        d_ocp_qp_set_b(k, b + k * nx, &s->qp);
-        d_ocp_qp_set_S(k, S + k * nu * nx, &s->qp);
-        d_ocp_qp_set_R(k, R + k * nu * nu, &s->qp);
-        d_ocp_qp_set_r(k, r + k * nu, &s->qp);
-        d_ocp_qp_set_idxbu(k, s->idxbu, &s->qp);
-        d_ocp_qp_set_lbu(k, lbu + k * nu, &s->qp);
-        d_ocp_qp_set_ubu(k, ubu + k * nu, &s->qp);
-    }
-    for (int k = 0; k <= N; ++k) {
-        d_ocp_qp_set_Q(k, Q + k * nx * nx, &s->qp);
-        d_ocp_qp_set_q(k, q + k * nx, &s->qp);
-    }
-    d_ocp_qp_set_idxbx(0, s->idxbx, &s->qp);
-    d_ocp_qp_set_lbx(0, lbx0, &s->qp);
-    d_ocp_qp_set_ubx(0, ubx0, &s->qp);
-    if (ng > 0) {
-        double *zeros = calloc(ng * nu, sizeof(double));
-        for (int k = 1; k < N; ++k) d_ocp_qp_set_D(k, zeros, &s->qp);
-        free(zeros);
-        for (int k = 1; k <= N; ++k) {
-            d_ocp_qp_set_C(k, C + (k - 1) * ng * nx, &s->qp);
-            d_ocp_qp_set_lg(k, lg + (k - 1) * ng, &s->qp);
-            d_ocp_qp_set_ug(k, ug + (k - 1) * ng, &s->qp);
-        }
-    }
-    int status = run_ipm(s, iter, max_slack);
-    for (int k = 0; k <= N; ++k) d_ocp_qp_sol_get_x(k, &s->sol, x + k * nx);
-    for (int k = 0; k < N; ++k) {
-        d_ocp_qp_sol_get_u(k, &s->sol, u + k * nu);
-        d_ocp_qp_sol_get_pi(k, &s->sol, pi + k * nx);
-    }
-    return status;
-}
-
 /* One SQP iteration's QP of the MPCC RTI backend (seaway.planning.rti), assembled here
  * from the compiled stage function's raw outputs so that no numpy array is built per
  * iteration. Stage k has z_k (nx) and u_k (nu), nb = nx + nu; w = [z_0 u_0 ... z_N].
