@@ -16,6 +16,7 @@ from seaway.colregs.compliance import (
     evaluation_dict,
     windows,
 )
+from seaway.colregs.compliance.common import course_over_ground
 from seaway.colregs.compliance.manoeuvres import least_variation, most_in_window, reversals
 
 N = 400                     # 100 s at DT
@@ -127,6 +128,28 @@ def test_stand_on_judged_from_the_first_risk():
     # straight on, the two collide: the emergency starts inside rho_emg = 10 m
     w = kept.windows[0]
     assert w.t_emergency == pytest.approx(30.0 - 10.0 / math.sqrt(2.0), abs=DT)
+
+
+def test_a_turned_bow_without_a_course_change_is_no_alteration():
+    # the clean head-on pass, but the hull crabs: the bow turns 20 deg to starboard while
+    # the sway v = -u tan(20 deg) keeps the track, and so the course, on 0 deg
+    psi = _head_on_psi(60.0)
+    res = run_of(psi, ships=head_on_ship())
+    res.x[:, 4] = -res.x[:, 3] * np.tan(np.radians(psi))
+    res.x[:, :2] = track(np.zeros(N), np.ones(N))[:, :2]
+    assert course_over_ground(res.x) == pytest.approx(np.zeros(N), abs=1e-9)
+    c = evaluate_run(res, 1.0).ships["OV1"].checks
+    assert c["head_on_starboard"].passed is False
+    assert c["head_on_starboard"].value == pytest.approx(0.0, abs=1e-9)
+    assert c["rule_8b_apparent"].passed is False
+
+
+def test_course_over_ground_adds_the_drift_angle_and_ignores_it_when_stopped():
+    x = np.zeros((3, 6))
+    x[:, 2] = np.radians([10.0, 179.0, -179.0])
+    x[:, 3] = [1.0, 1.0, 0.01]
+    x[:, 4] = [1.0, 0.0, 0.05]          # 45 deg of drift; none; too slow to count
+    assert course_over_ground(x) == pytest.approx([55.0, 179.0, 181.0])
 
 
 # ------------------------------------------------------------------ the run as a whole

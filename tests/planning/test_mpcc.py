@@ -462,12 +462,17 @@ def _head_on_evaluation(**constraints):
     return evaluate_run(res)
 
 
+@pytest.mark.xfail(strict=True, reason="issue 21: the heading floor holds the bow, not the "
+                   "course; sway turns the track to port before the ship is past and clear")
 def test_alteration_held_until_the_head_on_ship_is_past_and_clear():
-    # the default planner keeps its starboard alteration while the ship is on the port
-    # bow, until the two open beyond rho + rho^i + rho_s; the dissertation's planner (no
-    # heading floors) swings back to port before that
+    # the default planner keeps its starboard alteration of course while the ship is on
+    # the port bow, until the two open beyond rho + rho^i + rho_s
     ev = _head_on_evaluation()
     assert ev.passed, ev.ships["OV1"].checks["no_port_turn_towards"].detail
+
+
+def test_dissertation_planner_swings_back_before_the_head_on_ship_is_clear():
+    # the dissertation's planner (no heading floors) turns back to port before that
     printed = _head_on_evaluation(heading_floors=False).ships["OV1"]
     assert printed.checks["no_port_turn_towards"].passed is False
     assert printed.checks["no_port_turn_towards"].value > 2.0

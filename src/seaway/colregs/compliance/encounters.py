@@ -1,7 +1,10 @@
 """Whole-encounter COLREGs judgement, per ship (docs/colregs.md, "Whole encounters").
 
 Everything is measured on the true motion: the ASV's state x and the ships' recorded
-poses and speeds; headings are unwrapped over the run. Towards each ship the record is
+poses and speeds. Alterations are judged on the ASV's course over ground
+psi + atan2(v, u), unwrapped over the run: the rules speak of course, which is what
+another ship sees on radar, and a fully actuated hull can turn its bow without
+changing its track. Towards each ship the record is
 cut into *windows*:
 
 - a window opens at the first row with a risk of collision by the straight-line CPA:
@@ -23,23 +26,23 @@ Checks per window (each combined over a ship's windows: fails if any fails, the
 worst value):
 
 - ``clearance``: smallest hull-to-hull distance over the run > 0 (every ship);
-- ``head_on_starboard``: the largest starboard heading change from the window's
+- ``head_on_starboard``: the largest starboard course change from the window's
   first row, until the closest approach, is at least ``starboard_turn_deg``;
 - ``head_on_port_to_port``: the ship's relative bearing at the closest approach < 0;
 - ``crossing_astern``: at every crossing of the ship's track line, the ASV is astern;
 - ``overtaking_passing_distance``: smallest hull-to-hull distance >= w^i;
 - ``no_port_turn_towards``: in give-way windows, and in stand-on windows from the
-  emergency on, the largest port turn (fall of the heading from its running maximum)
+  emergency on, the largest port turn (fall of the course from its running maximum)
   over rows with the ship in ``port_sector_deg`` (port side to dead ahead) stays
   within ``port_tolerance_deg`` (Rules 14, 15, 17 (c));
 - ``stand_on_course`` / ``stand_on_speed``: in stand-on windows until the emergency,
-  leaving out rows where the ASV gives way to another ship, heading and speed stay
+  leaving out rows where the ASV gives way to another ship, course and speed stay
   within ``stand_on_heading_deg`` / ``stand_on_speed_mps`` of their values at the start
   of each stretch between such rows (Rule 17 (a)(i), judged from the first risk of
   collision);
 - ``rule_8b_apparent``: over the whole give-way manoeuvre (window start to closest
   approach) and over an emergency (its start to the closest approach), the largest
-  heading change reaches ``apparent_heading_deg`` or the largest speed change
+  course change reaches ``apparent_heading_deg`` or the largest speed change
   ``apparent_speed_mps`` (value: the larger ratio, >= 1 passes).
 """
 
@@ -55,6 +58,7 @@ from seaway.colregs.compliance.common import (
     Check,
     ComplianceSettings,
     boxes,
+    course_over_ground,
     crossing_astern,
     hull_distances,
     interp_poses,
@@ -240,7 +244,7 @@ def port_turn(psi_deg: np.ndarray, mask: np.ndarray) -> tuple[float, int]:
 class _Run:
     res: RunResult
     cfg: ComplianceSettings
-    psi: np.ndarray           # unwrapped heading, deg
+    course: np.ndarray        # course over ground, unwrapped, deg
     speed: np.ndarray         # speed over ground, m/s
     dist: dict[str, np.ndarray]   # hull-to-hull distance per ship (interpolated poses)
     rows: np.ndarray          # the row of each interpolated pose
@@ -255,9 +259,9 @@ def _port_turn_check(run: _Run, rel: Relative, w: Window) -> Check:
     cfg = run.cfg
     a = w.emergency if w.emergency is not None and not w.give_way else w.start
     lo, hi = (math.radians(v) for v in cfg.port_sector_deg)
-    mask = np.zeros(len(run.psi), dtype=bool)
+    mask = np.zeros(len(run.course), dtype=bool)
     mask[a:w.stop] = (rel.bearing[a:w.stop] >= lo) & (rel.bearing[a:w.stop] <= hi)
-    turn, k = port_turn(run.psi, mask)
+    turn, k = port_turn(run.course, mask)
     span = f"{_t(run, a)}-{w.t_end:.2f}s"
     where = f", ending {_t(run, k)}" if k >= 0 else ""
     return Check(turn <= cfg.port_tolerance_deg, turn, cfg.port_tolerance_deg,
@@ -267,12 +271,12 @@ def _port_turn_check(run: _Run, rel: Relative, w: Window) -> Check:
 
 def _head_on(run: _Run, rel: Relative, w: Window) -> list[tuple[str, Check]]:
     cfg, a = run.cfg, w.start
-    stb = float(np.max(run.psi[a:w.cpa + 1] - run.psi[a]))
+    stb = float(np.max(run.course[a:w.cpa + 1] - run.course[a]))
     brg = math.degrees(float(rel.bearing[w.cpa]))
     return [
         ("head_on_starboard", Check(
             stb >= cfg.starboard_turn_deg, stb, cfg.starboard_turn_deg,
-            f"largest starboard heading change {stb:.1f} deg, {_t(run, a)} until the "
+            f"largest starboard course change {stb:.1f} deg, {_t(run, a)} until the "
             f"closest approach {_t(run, w.cpa)}", ">=")),
         ("head_on_port_to_port", Check(
             brg < 0.0, brg, 0.0, f"relative bearing {brg:.1f} deg at the closest approach "
@@ -291,11 +295,11 @@ def _overtaking(run: _Run, name: str, w: Window) -> Check:
 def _apparent(run: _Run, a: int, w: Window, what: str) -> Check:
     cfg = run.cfg
     rows = slice(a, max(w.cpa, a) + 1)
-    dpsi = float(np.max(np.abs(run.psi[rows] - run.psi[a])))
+    dpsi = float(np.max(np.abs(run.course[rows] - run.course[a])))
     dspd = float(np.max(np.abs(run.speed[rows] - run.speed[a])))
     ratio = max(dpsi / cfg.apparent_heading_deg, dspd / cfg.apparent_speed_mps)
     return Check(ratio >= 1.0, ratio, 1.0,
-                 f"{what} {_t(run, a)} until the closest approach {_t(run, w.cpa)}: heading "
+                 f"{what} {_t(run, a)} until the closest approach {_t(run, w.cpa)}: course "
                  f"change {dpsi:.1f} deg (>= {cfg.apparent_heading_deg:g}), speed change "
                  f"{dspd:.3f} m/s (>= {cfg.apparent_speed_mps:g})", ">=")
 
@@ -319,7 +323,7 @@ def _stand_on(run: _Run, w: Window, busy: np.ndarray) -> list[tuple[str, Check]]
     # each stretch between duties towards other ships keeps the course it starts with
     dpsi = dspd = 0.0
     for a, b in _stretches(free, w.start):
-        dpsi = max(dpsi, float(np.max(np.abs(run.psi[a:b] - run.psi[a]))))
+        dpsi = max(dpsi, float(np.max(np.abs(run.course[a:b] - run.course[a]))))
         dspd = max(dspd, float(np.max(np.abs(run.speed[a:b] - run.speed[a]))))
     left = end - w.start - rows
     until = "the emergency" if w.emergency is not None else "past and clear"
@@ -327,7 +331,7 @@ def _stand_on(run: _Run, w: Window, busy: np.ndarray) -> list[tuple[str, Check]]
             f"{rows} row(s)" + (f", {left} left out (giving way to another ship; each "
                                 "stretch judged from its first row)" if left else ""))
     return [("stand_on_course", Check(dpsi <= h, dpsi, h,
-                                      f"largest heading change {dpsi:.1f} deg, {span}", "<=")),
+                                      f"largest course change {dpsi:.1f} deg, {span}", "<=")),
             ("stand_on_speed", Check(dspd <= v, dspd, v,
                                      f"largest speed change {dspd:.3f} m/s, {span}", "<="))]
 
@@ -379,8 +383,7 @@ def hull_clearances(res: RunResult, substeps: int
 
 def _prepare(res: RunResult, cfg: ComplianceSettings) -> _Run:
     dist, rows, times = hull_clearances(res, cfg.clearance_substeps)
-    psi = np.degrees(np.unwrap(res.x[:, 2])) if len(res.x) else np.zeros(0)
-    return _Run(res=res, cfg=cfg, psi=psi, speed=np.hypot(res.x[:, 3], res.x[:, 4]),
+    return _Run(res=res, cfg=cfg, course=course_over_ground(res.x), speed=np.hypot(res.x[:, 3], res.x[:, 4]),
                 dist=dist, rows=rows, times=times)
 
 

@@ -33,7 +33,7 @@ from typing import Any
 
 import numpy as np
 
-from seaway.colregs.compliance.common import ComplianceSettings, num
+from seaway.colregs.compliance.common import ComplianceSettings, course_over_ground, num
 from seaway.colregs.compliance.encounters import (
     STAND_ON,
     Relative,
@@ -256,11 +256,9 @@ def _stand_on(w: Window, rel: Relative, mo: _Motion, safety: float, cfg: Woerner
 
 
 def _motion(res: RunResult, substeps: int) -> _Motion:
-    psi = np.unwrap(res.x[:, 2])
-    chi = np.unwrap(psi + np.arctan2(res.x[:, 4], res.x[:, 3]))
     hull, rows, _ = hull_clearances(res, substeps)
-    return _Motion(chi=np.degrees(chi), speed=np.hypot(res.x[:, 3], res.x[:, 4]),
-                   psi=np.degrees(psi), hull=hull, rows=rows)
+    return _Motion(chi=course_over_ground(res.x), speed=np.hypot(res.x[:, 3], res.x[:, 4]),
+                   psi=np.degrees(np.unwrap(res.x[:, 2])), hull=hull, rows=rows)
 
 
 @dataclass(frozen=True)
