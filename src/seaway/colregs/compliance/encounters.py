@@ -383,8 +383,8 @@ def hull_clearances(res: RunResult, substeps: int
 
 def _prepare(res: RunResult, cfg: ComplianceSettings) -> _Run:
     dist, rows, times = hull_clearances(res, cfg.clearance_substeps)
-    return _Run(res=res, cfg=cfg, course=course_over_ground(res.x), speed=np.hypot(res.x[:, 3], res.x[:, 4]),
-                dist=dist, rows=rows, times=times)
+    return _Run(res=res, cfg=cfg, course=course_over_ground(res.x),
+                speed=np.hypot(res.x[:, 3], res.x[:, 4]), dist=dist, rows=rows, times=times)
 
 
 def evaluate_encounters(res: RunResult, settings: ComplianceSettings | None = None
