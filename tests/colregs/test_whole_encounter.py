@@ -144,12 +144,12 @@ def test_a_turned_bow_without_a_course_change_is_no_alteration():
     assert c["rule_8b_apparent"].passed is False
 
 
-def test_course_over_ground_adds_the_drift_angle_and_ignores_it_when_stopped():
-    x = np.zeros((3, 6))
-    x[:, 2] = np.radians([10.0, 179.0, -179.0])
-    x[:, 3] = [1.0, 1.0, 0.01]
-    x[:, 4] = [1.0, 0.0, 0.05]          # 45 deg of drift; none; too slow to count
-    assert course_over_ground(x) == pytest.approx([55.0, 179.0, 181.0])
+def test_course_over_ground_adds_the_drift_angle_only_when_going_ahead():
+    x = np.zeros((4, 6))
+    x[:, 2] = np.radians([10.0, 179.0, -179.0, -179.0])
+    x[:, 3] = [1.0, 1.0, 0.01, -0.5]
+    x[:, 4] = [1.0, 0.0, 0.05, 0.0]     # 45 deg of drift; none; too slow; astern
+    assert course_over_ground(x) == pytest.approx([55.0, 179.0, 181.0, 181.0])
 
 
 # ------------------------------------------------------------------ the run as a whole

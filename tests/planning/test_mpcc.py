@@ -137,11 +137,90 @@ def test_roles_and_constraints_enter_the_plan(model):
     assert np.all(hs[:, 0] * plan[1:, 0] + hs[:, 1] * plan[1:, 1] <= hs[:, 2] + 1e-4)
     floor = out.extras["heading_floor"]
     assert floor is not None and np.isfinite(floor[:30]).all()  # ahead until ~abeam
-    assert np.all(out.extras["plan_psi"][1:] >= floor - 1e-4)
     # entry heading 0: the ramp 12 deg x (k dk) / 5 s (below the 6 deg/s cap), then 12 deg
     assert floor[0] == pytest.approx(math.radians(12.0 * 0.25 / 5.0))
     assert floor[19] == pytest.approx(math.radians(12.0))
+    # the track floor: each planned position bears at least floor_k from the present one
+    # (capped at the chord of a 6 deg/s turn from the course 0: 0.75 deg per stage)
+    k = np.arange(1, len(floor) + 1)
+    f = np.minimum(floor, np.radians(0.75) * k)
+    rel = plan[1:] - plan[0]
+    ok = np.isfinite(f)
+    assert np.all(np.arctan2(rel[ok, 1], rel[ok, 0]) >= f[ok] - 1e-4)
     assert plan[-1, 1] > 0.3           # the plan bends to starboard (east) in a head-on
+
+
+def test_heading_floor_binds_the_heading_with_course_floor_off(model):
+    from seaway.colregs.settings import ConstraintSettings
+
+    pl = MPCCPlanner(model, waypoint_path([[0, 0], [100, 0]]), 1.0, 0.25, MPCCSettings(
+        size=ProblemSize(horizon=41, max_ships=2), backend="rti",
+        constraints=ConstraintSettings(course_floor=False)))
+    ship = ObstacleState("OV", 18.0, 0.0, math.pi, 1.0, 1.25, 0.29)
+    out = pl.step(_obs(0.0, [0, 0, 0, 1.0, 0, 0], [ship]))
+    floor = out.extras["heading_floor"]
+    assert np.all(out.extras["plan_psi"][1:] >= floor - 1e-4)
+
+
+def _planner(model, **constraints):
+    from seaway.colregs.settings import ConstraintSettings
+
+    return MPCCPlanner(model, waypoint_path([[0, 0], [100, 0]]), 1.0, 0.25, MPCCSettings(
+        size=ProblemSize(horizon=3, max_ships=1),
+        constraints=ConstraintSettings(**constraints)))
+
+
+def test_track_floor_rows_by_hand(model):
+    pl = _planner(model)
+    Zs = np.zeros((4, NZ))
+    Zs[0, :2] = (2.0, 3.0)
+    # floor north: y_k >= 3 (east of the start) is -y <= -3; floor east: x_k <= 2
+    A, b = pl._floor_row(Zs, np.array([0.0, math.pi / 2, -np.inf]), math.pi)
+    np.testing.assert_allclose(A, [[0, -1, 0], [1, 0, 0], [0, 0, 0]], atol=1e-12)
+    np.testing.assert_allclose(b, [-3.0, 2.0, 1.0], atol=1e-12)
+    # capped at the chord of a 6 deg/s turn from the present course 0: 0.75 deg a stage
+    A, _ = pl._floor_row(Zs, np.full(3, math.pi / 2), 0.0)
+    np.testing.assert_allclose(np.degrees(np.arctan2(A[:, 0], -A[:, 1])), [0.75, 1.5, 2.25])
+    # on the heading: -5 psi_k <= -5 floor_k
+    A, b = _planner(model, course_floor=False)._floor_row(Zs, np.array([0.1, -np.inf, 0.2]),
+                                                          0.0)
+    np.testing.assert_allclose(A[:, 2], [-5.0, 0.0, -5.0])
+    np.testing.assert_allclose(b, [-0.5, 1.0, -1.0])
+
+
+def test_path_pulls_with_at_most_the_return_error(model):
+    # path north along x; reference at s = 10 and 20; the ASV predicted 5 m east of the
+    # first (e_c = -5, moved 4 m east to leave e_c = -1) and 0.5 m west of the second
+    ref = _planner(model)._path_reference(np.array([10.0, 20.0]),
+                                          np.array([[10.0, 5.0], [20.0, -0.5]]))
+    np.testing.assert_allclose(ref[:2].T, [[10.0, 4.0], [20.0, 0.0]], atol=1e-12)
+    np.testing.assert_allclose(ref[2:].T, [[0.0, 10.0], [0.0, 20.0]], atol=1e-12)
+    printed = _planner(model, heading_floors=False)._path_reference(
+        np.array([10.0]), np.array([[10.0, 5.0]]))
+    np.testing.assert_allclose(printed[:2].T, [[10.0, 0.0]], atol=1e-12)
+
+
+def test_commitment_outlives_the_give_way_role_until_the_ship_is_clear(model):
+    y = np.array([0.0, 0.0, 0.2, 1.0, 0.0, 0.0])
+    pl = _planner(model)
+    pl.roles = {"OV": Role.GIVE_WAY}
+    pl._entries(0.0, y, {})
+    pl.roles = {"OV": Role.STAND_ON}            # left rho_enc before past and clear
+    pl._entries(1.0, y, {"OV": Role.GIVE_WAY})
+    assert pl._entry["OV"] == (0.2, 0.0)
+    pl.roles = {"OV": Role.GIVE_WAY}            # back in: the same entry, not a new one
+    pl._entries(2.0, y + [0, 0, 0.1, 0, 0, 0], {"OV": Role.STAND_ON})
+    assert pl._entry["OV"] == (0.2, 0.0) and pl._peak["OV"] == pytest.approx(0.3)
+    pl.roles = {"OV": Role.STAND_ON}
+    pl._cleared.add("OV")                       # released: forgotten at the next step
+    pl._entries(3.0, y, {"OV": Role.GIVE_WAY})
+    assert "OV" not in pl._entry
+    printed = _planner(model, heading_floors=False)
+    printed.roles = {"OV": Role.GIVE_WAY}
+    printed._entries(0.0, y, {})
+    printed.roles = {"OV": Role.STAND_ON}
+    printed._entries(1.0, y, {"OV": Role.GIVE_WAY})
+    assert "OV" not in printed._entry
 
 
 def test_rti_converged_first_solve_matches_ipopt(model):
@@ -462,8 +541,8 @@ def _head_on_evaluation(**constraints):
     return evaluate_run(res)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 21: the heading floor holds the bow, not the "
-                   "course; sway turns the track to port before the ship is past and clear")
+@pytest.mark.xfail(strict=True, reason="issue 21: the ASV turns back to port at abeam, "
+                   "before the head-on ship is past and clear")
 def test_alteration_held_until_the_head_on_ship_is_past_and_clear():
     # the default planner keeps its starboard alteration of course while the ship is on
     # the port bow, until the two open beyond rho + rho^i + rho_s
@@ -480,7 +559,7 @@ def test_dissertation_planner_swings_back_before_the_head_on_ship_is_clear():
 
 def test_no_round_turn_with_a_ship_abeam_to_starboard():
     # Imazu problem 6 at R = 30 m: a ship 5 m off the starboard beam converging at 10 deg;
-    # the heading stays within 90 deg to port of the path (port_corridor_deg)
+    # the heading stays within 30 deg to port of the path (port_corridor_deg)
     from seaway.colregs.compliance import evaluate_run
     from seaway.scenarios.imazu import imazu_problem
 
@@ -488,5 +567,7 @@ def test_no_round_turn_with_a_ship_abeam_to_starboard():
                                                                     "backend": "rti"}))
     r = build_run(sc)
     res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, r.controller, r.config)
-    c = evaluate_run(res).run.checks["round_turn"]
-    assert c.passed and c.value < 90.0 + 5.0
+    assert evaluate_run(res).run.checks["round_turn"].passed
+    s = np.linspace(0.0, r.path.length, 50)
+    assert np.allclose(r.path.tangent_angles(s), 0.0)          # the path runs north
+    assert np.degrees(np.unwrap(res.x[:, 2])).min() > -(30.0 + 5.0)

@@ -50,6 +50,10 @@ class ConstraintSettings:
     # (to 112.5 deg abaft the bow) or within commit_ahead_deg of dead ahead, until it is
     # predicted past and clear (opening, beyond rho + rho^i + rho_s)
     heading_floors: bool = True
+    # the floors bind the track (the bearing of each planned position from the present
+    # one, the mean course over ground): a fully actuated hull can turn its bow without
+    # changing its track. False: the floors bind the heading
+    course_floor: bool = True
     apparent_heading_deg: float = 12.0
     apparent_ramp_s: float = 5.0
     floor_rate_deg_s: float = 6.0
@@ -67,6 +71,9 @@ class ConstraintSettings:
     # opening / closing: a range rate beyond this share of the reference speed; between,
     # a ship keeps the state it had (t_CPA is ill-conditioned for nearly parallel ships)
     steady_range_rate: float = 0.05
-    # no round turns: with heading floors on, the heading stays within port_corridor_deg
-    # to port of the path tangent at every stage (None: no limit)
-    port_corridor_deg: float | None = 90.0
+    # with heading floors on, the path pulls with a contouring error of at most this
+    # (m): the ASV rejoins it along an intercept, not at full thrust (None: no limit)
+    return_error_m: float | None = 1.0
+    # no round turns, and a steady rejoin: with heading floors on, the heading stays
+    # within port_corridor_deg to port of the path tangent at every stage (None: no limit)
+    port_corridor_deg: float | None = 30.0

@@ -23,7 +23,7 @@ from seaway.colregs.settings import ConstraintSettings
 from seaway.paths import Path
 from seaway.planning import rti
 from seaway.planning.backends import Backend, IpoptBackend, PlanResult, SolveStatus, WarmStart
-from seaway.planning.problem import NZ, MPCCProblem
+from seaway.planning.problem import NA, NZ, MPCCProblem
 from seaway.planning.settings import MPCCSettings
 from seaway.types import ControlOutput, Observation, ObstacleState, Role
 from seaway.vessel.model import HEALTHY, NU, VesselModel
@@ -54,6 +54,9 @@ def _shift(Z: np.ndarray, U: np.ndarray, frac: float) -> tuple[np.ndarray, np.nd
 
 REINIT_AFTER = 2      # failed solves in a row after which the plan restarts from scratch
 FLOOR_SCALE = 5.0      # m/rad: one degree of heading floor ~ 0.09 m of half-space
+# m/s: the course the track floor starts from is psi + atan2(v, max(u, this)): over
+# ground at speed, and with a bounded drift term when nearly stopped or going astern
+COURSE_MIN_SURGE = 0.3
 
 
 @dataclass
@@ -83,6 +86,12 @@ def _column_name(ships: tuple, hs: Halfspaces, c: int) -> str:
 class MPCCPlanner:
     """Controller protocol implementation of the chapter-3 planner."""
 
+    #: the floor row binds the track (``course_floor``); the path's pull is bounded
+    #: (``return_error_m``). Subclasses whose constraint rows mean more than a linear
+    #: bound (the RAMPC's tube tightening) keep the rows as printed
+    track_floor = True
+    bounded_return = True
+
     def __init__(self, model: VesselModel, path: Path, reference_speed: float, dt_s: float,
                  settings: MPCCSettings | None = None) -> None:
         self.model, self.path, self.u_ref, self.dt = model, path, reference_speed, dt_s
@@ -96,8 +105,10 @@ class MPCCPlanner:
         self.rho = self.model.params.radius_m
         self.roles: dict[str, Role] = {}
         self._role_start: dict[str, np.ndarray] = {}
-        self._entry: dict[str, tuple[float, float]] = {}   # GW/EM ships: (heading, time)
-        self._peak: dict[str, float] = {}    # GW/EM ships: most starboard heading since entry
+        # GW/EM ships, and ships whose role ended before they were past and clear:
+        self._entry: dict[str, tuple[float, float]] = {}   # (heading, time) at entry
+        self._peak: dict[str, float] = {}    # the most starboard heading since entry
+        self._acted: dict[str, Role] = {}    # the role taken at entry
         self._cleared: set[str] = set()      # GW/EM ships found past and clear since entry
         self._clear_since: dict[str, float] = {}   # since when each has been past and clear
         self._plan: tuple[np.ndarray, np.ndarray] | None = None
@@ -137,36 +148,46 @@ class MPCCPlanner:
     def _entries(self, t: float, y: np.ndarray, prev: dict[str, Role]
                  ) -> dict[str, tuple[float, float]]:
         """Heading and time at entry of every GW or EM role held now; the most starboard
-        heading since (``_peak``, unwrapped near the entry heading)."""
+        heading since (``_peak``, unwrapped near the entry heading). The heading, not the
+        course: drift transients would ratchet the peak up, and the floors bind it."""
+        psi = float(y[2])
+        keep = self.cfg.constraints.heading_floors and self.cfg.constraints.commit_until_clear
         for name, role in self.roles.items():
             if role is Role.STAND_ON:
+                if keep and name in self._entry and name not in self._cleared:
+                    continue        # the role ended before the ship is past and clear:
+                    #                 the commitment of Rule 8 (d) stays (``_floor``)
                 self._entry.pop(name, None)
                 self._peak.pop(name, None)
                 self._cleared.discard(name)
-            elif prev.get(name, Role.STAND_ON) is not role:
-                self._entry[name] = (float(y[2]), t)
-                self._peak[name] = float(y[2])
+            elif prev.get(name, Role.STAND_ON) is not role and not (
+                    prev.get(name) is Role.STAND_ON and name in self._entry):
+                # a new role (a kept commitment taken up again keeps its entry and peak)
+                self._entry[name] = (psi, t)
+                self._peak[name] = psi
                 self._cleared.discard(name)
+                self._acted[name] = role
             else:
-                peak = self._peak.get(name, float(y[2]))
-                now = float(y[2]) + 2 * math.pi * round((peak - float(y[2])) / (2 * math.pi))
+                peak = self._peak.get(name, psi)
+                now = psi + 2 * math.pi * round((peak - psi) / (2 * math.pi))
                 self._peak[name] = max(peak, now)
         return self._entry
 
     def _floor(self, t: float, y: np.ndarray, obs: Observation, Zs: np.ndarray
                ) -> np.ndarray | None:
-        """The heading floor of Rules 8.b, 13-15 (GW) and 17 (c) (EM) over stages 1..N
-        (None if inactive)."""
+        """The floor of Rules 8.b, 13-15 (GW) and 17 (c) (EM) over stages 1..N, in
+        heading terms (None if inactive); ``_floor_row`` applies it to the psi."""
         cfg = self.cfg.constraints
         if not cfg.heading_floors:
             return None
         floor = np.full(self.prob.N + 1, -np.inf)
         dk = self.prob.size.dk_s
+        psi = float(y[2])
         if cfg.port_corridor_deg is not None:
-            floor = self._corridor(Zs, float(y[2]), cfg)
+            floor = self._corridor(Zs, psi, cfg)
         for sh in obs.obstacles:
             role = self.roles.get(sh.name, Role.STAND_ON)
-            if sh.name not in self._entry or role is Role.STAND_ON:
+            if sh.name not in self._entry:
                 continue
             e = encounter(y, sh)
             clear_m = self.rho + sh.radius + self.cfg.roles.rho_s_m
@@ -183,25 +204,30 @@ class MPCCPlanner:
                     # a risk of collision again (the ASV turning back towards the ship,
                     # say): a new commitment from the present heading
                     self._cleared.discard(sh.name)
-                    self._peak[sh.name] = float(y[2]) - 2 * math.pi * round(
-                        (y[2] - self._entry[sh.name][0]) / (2 * math.pi))
+                    self._peak[sh.name] = psi - 2 * math.pi * round(
+                        (psi - self._entry[sh.name][0]) / (2 * math.pi))
             if sh.name in self._cleared:
                 continue
-            wrap = 2 * math.pi * round((y[2] - self._entry[sh.name][0]) / (2 * math.pi))
+            wrap = 2 * math.pi * round((psi - self._entry[sh.name][0]) / (2 * math.pi))
             if cfg.commit_until_clear:
                 held = t - self._clear_since.get(sh.name, t)
                 peak = self._peak[sh.name] + wrap
                 ret = np.minimum(self._tangents(Zs, peak), peak) - math.radians(
                     cfg.commit_return_margin_deg)
                 floor = np.maximum(floor, commitment_floor(
-                    Zs[:, :2], ret, sh, dk, peak, float(y[2]), clear_m, cfg,
+                    Zs[:, :2], ret, sh, dk, peak, psi, clear_m, cfg,
                     hold_s=max(cfg.clear_hold_s - held, 0.0)))
             if trend > 0:
                 continue                    # the apparent alteration: until the ship opens
             psi_e, t_e = self._entry[sh.name]
+            acted = role if role is not Role.STAND_ON else self._acted.get(sh.name, role)
             floor = np.maximum(floor, heading_floor(Zs[:, :2], Zs[:, 2], sh, dk, psi_e + wrap,
-                                                    t - t_e, float(y[2]), cfg, role))
+                                                    t - t_e, psi, cfg, acted))
         return floor[1:] if np.isfinite(floor[1:]).any() else None
+
+    def _course(self, y: np.ndarray) -> float:
+        """The course over ground psi + atan2(v, max(u, COURSE_MIN_SURGE)), rad."""
+        return float(y[2] + math.atan2(y[4], max(float(y[3]), COURSE_MIN_SURGE)))
 
     def _range_trend(self, y: np.ndarray, ship: ObstacleState) -> int:
         """+1 opening, -1 closing, 0 neither: the range rate against a band of
@@ -238,10 +264,23 @@ class MPCCPlanner:
                 az[j:j + 3] = (0.0, self.cfg.weights.q_azimuth_target, float(request[key]))
         return az
 
-    def _path_reference(self, s_hat: np.ndarray) -> np.ndarray:
+    def _path_reference(self, s_hat: np.ndarray, p_hat: np.ndarray | None = None
+                        ) -> np.ndarray:
+        """The linearized path of (3.10)-(3.11) per stage: (x^P, y^P, psi^P, s_hat).
+
+        With ``return_error_m`` E (heading floors on), a reference point farther than E
+        across the path from the predicted position ``p_hat`` is moved towards it until
+        the contouring error is E: the path pulls an ASV that has left it with a bounded
+        force, so it rejoins along a steady intercept instead of at full thrust."""
         sc = np.clip(s_hat, 0.0, self.path.length)
         pts = self.path.points(sc)
-        return np.vstack([pts[:, 0], pts[:, 1], self.path.tangent_angles(sc), sc])
+        tan = self.path.tangent_angles(sc)
+        E, cfg = self.cfg.constraints.return_error_m, self.cfg.constraints
+        if E is not None and cfg.heading_floors and p_hat is not None and self.bounded_return:
+            n = np.column_stack([np.sin(tan), -np.cos(tan)])       # e_c grows along n
+            e = np.sum(n * (p_hat - pts), axis=1)
+            pts = pts + (e - np.clip(e, -E, E))[:, None] * n
+        return np.vstack([pts[:, 0], pts[:, 1], tan, sc])
 
     def _rotation_margin(self, plan: str = "primary") -> np.ndarray | None:
         """Per-stage tightening of one plan's rule half-spaces (m), for their rotation
@@ -285,7 +324,7 @@ class MPCCPlanner:
         q_u = min((q_of[r] for r in self.roles.values()), default=w.q_u_so)
         shift = int(round(self.dt / dk)) if abs(self.dt / dk - round(self.dt / dk)) < 1e-9 else 0
         return StepData(z0=z0, Zs=Zs, Us=Us, hs=hs, cols=cols, L=L, lv=lv, floor=floor,
-                        q_u=q_u, ref=self._path_reference(Zs[:, 6]), shift=shift,
+                        q_u=q_u, ref=self._path_reference(Zs[:, 6], Zs[:, :2]), shift=shift,
                         apparent=apparent)
 
     def _pose_rows(self, Zs: np.ndarray, obs: Observation, apparent: dict[str, bool],
@@ -306,19 +345,39 @@ class MPCCPlanner:
                         for c in cols]
                 cols = [cols[i] for i in np.argsort(dist, kind="stable")[:m]]
                 log.warning("more constrained ships than max_ships=%d: keeping the nearest", m)
-        L = np.zeros((self.prob.N, len(cols), 3))
+        L = np.zeros((self.prob.N, len(cols), NA))
         L[:, :, :2] = hs.L[1:, cols]
         lv = hs.l[1:, cols]
-        if floor is not None and len(cols) < m:     # one slot: -c psi_k <= -c floor_k
-            # c = FLOOR_SCALE m/rad: the same hard constraint, but in the relaxed QP's exact
-            # L1 penalty one degree below the floor weighs like c pi / 180 m of a half-space
-            # (20 m/rad made HPIPM fail on relaxed QPs in crowds: docs/planner.md)
-            c, ok = FLOOR_SCALE, np.isfinite(floor)
-            A = np.zeros((self.prob.N, 1, 3))
-            A[ok, 0, 2] = -c
-            L = np.concatenate([L, A], axis=1)
-            lv = np.concatenate([lv, np.where(ok, -c * floor, 1.0)[:, None]], axis=1)
+        if floor is not None and len(cols) < m:
+            A, b = self._floor_row(Zs, floor, self._course(y))
+            L = np.concatenate([L, A[:, None]], axis=1)
+            lv = np.concatenate([lv, b[:, None]], axis=1)
         return hs, cols, L, lv
+
+    def _floor_row(self, Zs: np.ndarray, floor: np.ndarray, track_now: float
+                   ) -> tuple[np.ndarray, np.ndarray]:
+        """The floor as one constraint row per stage, a (N, NA) and b (N,).
+
+        ``course_floor``: on the track, the bearing of the planned position p_k from the
+        present one p_0 at least floor_k, n_k^T (p_k - p_0) >= 0 with n_k the starboard
+        normal (-sin f_k, cos f_k): the mean course over ground to stage k, which sway
+        cannot dodge the way it dodges a heading bound, and linear in the position. The
+        floor is capped at chi_0 + rate k dk / 2, the chord of a turn at ``floor_rate_deg_s``.
+        Otherwise on the heading, -c psi_k <= -c floor_k with c = FLOOR_SCALE m/rad: the same
+        hard constraint, but in the relaxed QP's exact L1 penalty one degree below the floor
+        weighs like c pi / 180 m of a half-space (a steeper scale makes HPIPM fail on
+        relaxed QPs in crowds: docs/planner.md)."""
+        ok = np.isfinite(floor)
+        A = np.zeros((len(floor), NA))
+        if not (self.cfg.constraints.course_floor and self.track_floor):
+            A[ok, 2] = -FLOOR_SCALE
+            return A, np.where(ok, -FLOOR_SCALE * floor, 1.0)
+        k = np.arange(1, len(floor) + 1)
+        rate = math.radians(self.cfg.constraints.floor_rate_deg_s) * self.prob.size.dk_s
+        f = np.minimum(np.where(ok, floor, 0.0), track_now + 0.5 * rate * k)
+        A[ok, 0], A[ok, 1] = np.sin(f[ok]), -np.cos(f[ok])
+        p0 = Zs[0, :2]
+        return A, np.where(ok, A[:, 0] * p0[0] + A[:, 1] * p0[1], 1.0)
 
     def _extras(self, obs: Observation, sd: StepData, Z: np.ndarray) -> dict:
         return {"plan_xy": Z[:, :2].copy(), "plan_psi": Z[:, 2].copy(),

@@ -82,12 +82,12 @@ def worst(checks: list[Check], higher_is_better: bool) -> Check:
 
 def course_over_ground(x: np.ndarray, min_speed: float = 0.1) -> np.ndarray:
     """The ASV's course over ground psi + atan2(v, u), unwrapped, in degrees, for states
-    x (K, 6); the heading where the speed is below ``min_speed`` (m/s), where the
-    direction of motion is not defined."""
+    x (K, 6); the heading where the surge is below ``min_speed`` (m/s): nearly stopped
+    the direction of motion is not defined, and going astern is a change of speed, not
+    a turn of 180 deg."""
     if not len(x):
         return np.zeros(0)
-    drift = np.where(np.hypot(x[:, 3], x[:, 4]) >= min_speed, np.arctan2(x[:, 4], x[:, 3]),
-                     0.0)
+    drift = np.where(x[:, 3] >= min_speed, np.arctan2(x[:, 4], x[:, 3]), 0.0)
     return np.degrees(np.unwrap(x[:, 2] + drift))
 
 

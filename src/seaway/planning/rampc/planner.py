@@ -96,6 +96,12 @@ RESEED_AFTER = 2
 class RAMPCPlanner(MPCCPlanner):
     """Primary and contingency plans sharing their first input (6.7)."""
 
+    # (6.7g) tightens a row by the tube's position error where it has a_xy != 0 and keeps
+    # rows with a_xy = 0 (the heading floors) to the primary plan: the floors stay on the
+    # heading; and the path's pull stays that of (3.11), as validated in chapter 6
+    track_floor = False
+    bounded_return = False
+
     def __init__(self, model: VesselModel, path: Path, reference_speed: float, dt_s: float,
                  design: Designs | Callable[[], Designs],
                  settings: RAMPCSettings | None = None) -> None:
