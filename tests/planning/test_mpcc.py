@@ -141,9 +141,10 @@ def test_roles_and_constraints_enter_the_plan(model):
     assert floor[0] == pytest.approx(math.radians(12.0 * 0.25 / 5.0))
     assert floor[19] == pytest.approx(math.radians(12.0))
     # the track floor: each planned position bears at least floor_k from the present one
-    # (capped at the chord of a 6 deg/s turn from the course 0: 0.75 deg per stage)
+    # (capped at the chord of a 6 deg/s turn from the course 0, 0.75 deg per stage after
+    # the first four)
     k = np.arange(1, len(floor) + 1)
-    f = np.minimum(floor, np.radians(0.75) * k)
+    f = np.minimum(floor, np.radians(0.75) * np.maximum(k - 4, 0))
     rel = plan[1:] - plan[0]
     ok = np.isfinite(f)
     assert np.all(np.arctan2(rel[ok, 1], rel[ok, 0]) >= f[ok] - 1e-4)
@@ -175,17 +176,21 @@ def test_track_floor_rows_by_hand(model):
     Zs = np.zeros((4, NZ))
     Zs[0, :2] = (2.0, 3.0)
     # floor north: y_k >= 3 (east of the start) is -y <= -3; floor east: x_k <= 2
-    A, b = pl._floor_row(Zs, np.array([0.0, math.pi / 2, -np.inf]), math.pi)
+    rule = np.ones(6, dtype=bool)                 # every stage bound by a ship's floor
+    A, b = pl._floor_row(Zs, np.array([0.0, math.pi / 2, -np.inf]), math.pi, rule[:3])
     np.testing.assert_allclose(A, [[0, -1, 0], [1, 0, 0], [0, 0, 0]], atol=1e-12)
     np.testing.assert_allclose(b, [-3.0, 2.0, 1.0], atol=1e-12)
-    # capped at the chord of a 6 deg/s turn from the present course 0: 0.75 deg a stage
-    A, _ = pl._floor_row(Zs, np.full(3, math.pi / 2), 0.0)
-    np.testing.assert_allclose(np.degrees(np.arctan2(A[:, 0], -A[:, 1])), [0.75, 1.5, 2.25])
-    # on the heading: -5 psi_k <= -5 floor_k
-    A, b = _planner(model, course_floor=False)._floor_row(Zs, np.array([0.1, -np.inf, 0.2]),
-                                                          0.0)
-    np.testing.assert_allclose(A[:, 2], [-5.0, 0.0, -5.0])
-    np.testing.assert_allclose(b, [-0.5, 1.0, -1.0])
+    # capped at the chord of a 6 deg/s turn from the present course 0, 0.75 deg a stage,
+    # begun after four stages (TURN_LAG_STAGES)
+    A, _ = pl._floor_row(Zs, np.full(6, math.pi / 2), 0.0, rule)
+    np.testing.assert_allclose(np.degrees(np.arctan2(A[:, 0], -A[:, 1])),
+                               [0, 0, 0, 0, 0.75, 1.5], atol=1e-12)
+    # on the heading, -5 psi_k <= -5 floor_k: with course_floor off, and where only the
+    # port corridor binds
+    for p, r in ((_planner(model, course_floor=False), rule[:3]), (pl, ~rule[:3])):
+        A, b = p._floor_row(Zs, np.array([0.1, -np.inf, 0.2]), 0.0, r)
+        np.testing.assert_allclose(A[:, 2], [-5.0, 0.0, -5.0])
+        np.testing.assert_allclose(b, [-0.5, 1.0, -1.0])
 
 
 def test_path_pulls_with_at_most_the_return_error(model):

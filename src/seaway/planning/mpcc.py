@@ -57,6 +57,7 @@ FLOOR_SCALE = 5.0      # m/rad: one degree of heading floor ~ 0.09 m of half-spa
 # m/s: the course the track floor starts from is psi + atan2(v, max(u, this)): over
 # ground at speed, and with a bounded drift term when nearly stopped or going astern
 COURSE_MIN_SURGE = 0.3
+TURN_LAG_STAGES = 4     # stages before the track floor asks for a turn (yaw inertia)
 
 
 @dataclass
@@ -109,6 +110,7 @@ class MPCCPlanner:
         self._entry: dict[str, tuple[float, float]] = {}   # (heading, time) at entry
         self._peak: dict[str, float] = {}    # the most starboard heading since entry
         self._acted: dict[str, Role] = {}    # the role taken at entry
+        self._rule_stages: np.ndarray | None = None   # set by each ``_floor``
         self._cleared: set[str] = set()      # GW/EM ships found past and clear since entry
         self._clear_since: dict[str, float] = {}   # since when each has been past and clear
         self._plan: tuple[np.ndarray, np.ndarray] | None = None
@@ -185,6 +187,7 @@ class MPCCPlanner:
         psi = float(y[2])
         if cfg.port_corridor_deg is not None:
             floor = self._corridor(Zs, psi, cfg)
+        corridor = floor[1:].copy()
         for sh in obs.obstacles:
             role = self.roles.get(sh.name, Role.STAND_ON)
             if sh.name not in self._entry:
@@ -223,6 +226,7 @@ class MPCCPlanner:
             acted = role if role is not Role.STAND_ON else self._acted.get(sh.name, role)
             floor = np.maximum(floor, heading_floor(Zs[:, :2], Zs[:, 2], sh, dk, psi_e + wrap,
                                                     t - t_e, psi, cfg, acted))
+        self._rule_stages = floor[1:] > corridor     # stages where a ship's floor binds
         return floor[1:] if np.isfinite(floor[1:]).any() else None
 
     def _course(self, y: np.ndarray) -> float:
@@ -269,9 +273,11 @@ class MPCCPlanner:
         """The linearized path of (3.10)-(3.11) per stage: (x^P, y^P, psi^P, s_hat).
 
         With ``return_error_m`` E (heading floors on), a reference point farther than E
-        across the path from the predicted position ``p_hat`` is moved towards it until
-        the contouring error is E: the path pulls an ASV that has left it with a bounded
-        force, so it rejoins along a steady intercept instead of at full thrust."""
+        across the path from ``p_hat`` (per stage; the planner passes the present position
+        for every stage, so that the reference moves smoothly from step to step) is moved
+        towards it until the contouring error is E: the path pulls an ASV that has left
+        it with a bounded force, so it rejoins along a steady intercept instead of at full
+        thrust."""
         sc = np.clip(s_hat, 0.0, self.path.length)
         pts = self.path.points(sc)
         tan = self.path.tangent_angles(sc)
@@ -323,8 +329,9 @@ class MPCCPlanner:
         q_of = {Role.STAND_ON: w.q_u_so, Role.GIVE_WAY: w.q_u_gw, Role.EMERGENCY: w.q_u_em}
         q_u = min((q_of[r] for r in self.roles.values()), default=w.q_u_so)
         shift = int(round(self.dt / dk)) if abs(self.dt / dk - round(self.dt / dk)) < 1e-9 else 0
+        here = np.broadcast_to(z0[:2], Zs[:, :2].shape)     # the pull from the present offset
         return StepData(z0=z0, Zs=Zs, Us=Us, hs=hs, cols=cols, L=L, lv=lv, floor=floor,
-                        q_u=q_u, ref=self._path_reference(Zs[:, 6], Zs[:, :2]), shift=shift,
+                        q_u=q_u, shift=shift, ref=self._path_reference(Zs[:, 6], here),
                         apparent=apparent)
 
     def _pose_rows(self, Zs: np.ndarray, obs: Observation, apparent: dict[str, bool],
@@ -354,30 +361,39 @@ class MPCCPlanner:
             lv = np.concatenate([lv, b[:, None]], axis=1)
         return hs, cols, L, lv
 
-    def _floor_row(self, Zs: np.ndarray, floor: np.ndarray, track_now: float
-                   ) -> tuple[np.ndarray, np.ndarray]:
+    def _floor_row(self, Zs: np.ndarray, floor: np.ndarray, track_now: float,
+                   rule_stages: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """The floor as one constraint row per stage, a (N, NA) and b (N,).
 
-        ``course_floor``: on the track, the bearing of the planned position p_k from the
-        present one p_0 at least floor_k, n_k^T (p_k - p_0) >= 0 with n_k the starboard
+        ``course_floor``, at the stages where a ship's floor binds (``rule_stages``, by
+        default those of the last ``_floor``; the port corridor stays on the heading): on
+        the track, the bearing of the planned position p_k from the present one p_0 at
+        least floor_k, n_k^T (p_k - p_0) >= 0 with n_k the starboard
         normal (-sin f_k, cos f_k): the mean course over ground to stage k, which sway
         cannot dodge the way it dodges a heading bound, and linear in the position. The
-        floor is capped at chi_0 + rate k dk / 2, the chord of a turn at ``floor_rate_deg_s``.
+        floor is capped at chi_0 + rate (k - TURN_LAG_STAGES) dk / 2, the chord of a turn
+        at ``floor_rate_deg_s`` begun after the yaw lag.
         Otherwise on the heading, -c psi_k <= -c floor_k with c = FLOOR_SCALE m/rad: the same
         hard constraint, but in the relaxed QP's exact L1 penalty one degree below the floor
         weighs like c pi / 180 m of a half-space (a steeper scale makes HPIPM fail on
         relaxed QPs in crowds: docs/planner.md)."""
         ok = np.isfinite(floor)
         A = np.zeros((len(floor), NA))
+        A[ok, 2] = -FLOOR_SCALE
+        b = np.where(ok, -FLOOR_SCALE * np.where(ok, floor, 0.0), 1.0)
         if not (self.cfg.constraints.course_floor and self.track_floor):
-            A[ok, 2] = -FLOOR_SCALE
-            return A, np.where(ok, -FLOOR_SCALE * floor, 1.0)
+            return A, b
+        if rule_stages is None:
+            rule_stages = self._rule_stages if self._rule_stages is not None else ~ok
+        rule = ok & rule_stages
         k = np.arange(1, len(floor) + 1)
         rate = math.radians(self.cfg.constraints.floor_rate_deg_s) * self.prob.size.dk_s
-        f = np.minimum(np.where(ok, floor, 0.0), track_now + 0.5 * rate * k)
-        A[ok, 0], A[ok, 1] = np.sin(f[ok]), -np.cos(f[ok])
+        f = np.minimum(np.where(ok, floor, 0.0),
+                       track_now + 0.5 * rate * np.maximum(k - TURN_LAG_STAGES, 0))
+        A[rule, 0], A[rule, 1], A[rule, 2] = np.sin(f[rule]), -np.cos(f[rule]), 0.0
         p0 = Zs[0, :2]
-        return A, np.where(ok, A[:, 0] * p0[0] + A[:, 1] * p0[1], 1.0)
+        b[rule] = A[rule, 0] * p0[0] + A[rule, 1] * p0[1]
+        return A, b
 
     def _extras(self, obs: Observation, sd: StepData, Z: np.ndarray) -> dict:
         return {"plan_xy": Z[:, :2].copy(), "plan_psi": Z[:, 2].copy(),
