@@ -161,6 +161,7 @@ class MPCCPlanner:
                     #                 the commitment of Rule 8 (d) stays (``_floor``)
                 self._entry.pop(name, None)
                 self._peak.pop(name, None)
+                self._acted.pop(name, None)
                 self._cleared.discard(name)
             elif prev.get(name, Role.STAND_ON) is not role and not (
                     prev.get(name) is Role.STAND_ON and name in self._entry):
@@ -178,7 +179,7 @@ class MPCCPlanner:
     def _floor(self, t: float, y: np.ndarray, obs: Observation, Zs: np.ndarray
                ) -> np.ndarray | None:
         """The floor of Rules 8.b, 13-15 (GW) and 17 (c) (EM) over stages 1..N, in
-        heading terms (None if inactive); ``_floor_row`` applies it to the psi."""
+        heading terms (None if inactive); ``_floor_row`` applies it to the track."""
         cfg = self.cfg.constraints
         if not cfg.heading_floors:
             return None
