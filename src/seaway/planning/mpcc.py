@@ -57,7 +57,7 @@ FLOOR_SCALE = 5.0      # m/rad: one degree of heading floor ~ 0.09 m of half-spa
 # m/s: the course the track floor starts from is psi + atan2(v, max(u, this)): over
 # ground at speed, and with a bounded drift term when nearly stopped or going astern
 COURSE_MIN_SURGE = 0.3
-TURN_LAG_STAGES = 4     # stages before the track floor asks for a turn (yaw inertia)
+TURN_LAG_STAGES = 4     # the track floor asks for no turn in this many first stages (yaw inertia)
 
 
 @dataclass
@@ -106,7 +106,7 @@ class MPCCPlanner:
         self.rho = self.model.params.radius_m
         self.roles: dict[str, Role] = {}
         self._role_start: dict[str, np.ndarray] = {}
-        # GW/EM ships, and ships whose role ended before they were past and clear:
+        # GW/EM ships, and ships whose role has ended while they are not yet past and clear:
         self._entry: dict[str, tuple[float, float]] = {}   # (heading, time) at entry
         self._peak: dict[str, float] = {}    # the most starboard heading since entry
         self._acted: dict[str, Role] = {}    # the role taken at entry
@@ -157,8 +157,8 @@ class MPCCPlanner:
         for name, role in self.roles.items():
             if role is Role.STAND_ON:
                 if keep and name in self._entry and name not in self._cleared:
-                    continue        # the role ended before the ship is past and clear:
-                    #                 the commitment of Rule 8 (d) stays (``_floor``)
+                    continue        # role over, ship not yet past and clear: the
+                    #                 commitment of Rule 8 (d) stays (``_floor``)
                 self._entry.pop(name, None)
                 self._peak.pop(name, None)
                 self._acted.pop(name, None)
@@ -385,7 +385,8 @@ class MPCCPlanner:
         if not (self.cfg.constraints.course_floor and self.track_floor):
             return A, b
         if rule_stages is None:
-            rule_stages = self._rule_stages if self._rule_stages is not None else ~ok
+            rule_stages = (self._rule_stages if self._rule_stages is not None
+                           else np.zeros_like(ok))
         rule = ok & rule_stages
         k = np.arange(1, len(floor) + 1)
         rate = math.radians(self.cfg.constraints.floor_rate_deg_s) * self.prob.size.dk_s

@@ -60,13 +60,11 @@ class Check:
         object.__setattr__(self, "threshold", float(self.threshold))
 
 
-
 NA = float("nan")
 
 
 def na(threshold: float, op: str, why: str = "not applicable") -> Check:
     return Check(passed=None, value=NA, threshold=threshold, detail=why, op=op)
-
 
 
 def worst(checks: list[Check], higher_is_better: bool) -> Check:
@@ -148,7 +146,6 @@ def interp_poses(poses: np.ndarray, t: np.ndarray, sub: int
     times = (t[:-1, None] + a[None, :] * np.diff(t)[:, None]).reshape(-1)
     rows = np.concatenate([np.repeat(np.arange(n - 1), sub), [n - 1]])
     return np.vstack([mid, un[-1:]]), rows, np.concatenate([times, t[-1:]])
-
 
 
 def crossing_astern(res: RunResult, name: str, start: int, stop: int, span: str) -> Check:
