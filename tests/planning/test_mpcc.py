@@ -228,6 +228,48 @@ def test_commitment_outlives_the_give_way_role_until_the_ship_is_clear(model):
     assert "OV" not in printed._entry
 
 
+def test_no_turn_towards_a_ship_at_risk_before_any_role(model):
+    # a ship 30 m ahead, 3 m to port, southbound at 1 m/s: d_CPA 3 m < rho + rho^i + rho_s
+    # (3.29 m) in 15 s, so from the first risk the ASV may not turn to port of the most
+    # starboard course since (less the 1.5 deg tolerance) while the ship is ahead
+    pl = _planner(model)
+    ship = ObstacleState("OV", 30.0, -3.0, math.pi, 1.0, 1.25, 0.29)
+    tol = math.radians(1.5)
+
+    def floor(psi):
+        y = np.array([0.0, 0.0, psi, 1.0, 0.0, 0.0])
+        Zs, _ = pl._initial_guess(np.concatenate([y, [0.0]]))
+        return pl._watch_floor(y, ship, Zs)
+
+    np.testing.assert_allclose(floor(0.0), [-tol] * 4)
+    np.testing.assert_allclose(floor(0.2), [0.2 - tol] * 4)
+    # the course has come back to 0.1: the floor stays at the peak, reached from the
+    # present course at no more than 6 deg/s (1.5 deg a stage)
+    np.testing.assert_allclose(floor(0.1), [0.1 + k * math.radians(1.5) for k in range(3)]
+                               + [0.2 - tol])
+    clear = ObstacleState("OV2", 30.0, -12.0, math.pi, 1.0, 1.25, 0.29)     # d_CPA 12 m
+    y = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+    assert pl._watch_floor(y, clear, pl._initial_guess(np.r_[y, 0.0])[0]) is None
+    past = ObstacleState("OV", -5.0, -3.0, math.pi, 1.0, 1.25, 0.29)       # astern, opening
+    assert pl._watch_floor(y, past, pl._initial_guess(np.r_[y, 0.0])[0]) is None
+    assert "OV" not in pl._watch
+    off = _planner(model, commit_from_risk=False)
+    off._floor(0.0, y, _obs(0.0, y, [ship]), off._initial_guess(np.r_[y, 0.0])[0])
+    assert not off._watch
+
+
+def test_heading_guard_rows_by_hand(model):
+    # where a ship's floor binds, -5 psi_k <= -5 (floor_k - 3 deg); elsewhere a free row
+    pl = _planner(model)
+    floor = np.array([0.3, 0.4, -np.inf])
+    A, b = pl._heading_guard(floor, np.array([True, False, False]))
+    np.testing.assert_allclose(A, [[0, 0, -5.0], [0, 0, 0], [0, 0, 0]])
+    np.testing.assert_allclose(b, [-5.0 * (0.3 - math.radians(3.0)), 1.0, 1.0])
+    assert pl._heading_guard(floor, np.zeros(3, dtype=bool)) is None
+    assert _planner(model, guard_slack_deg=None)._heading_guard(floor, ~np.zeros(3, bool)) is None
+    assert _planner(model, course_floor=False)._heading_guard(floor, ~np.zeros(3, bool)) is None
+
+
 def test_rti_converged_first_solve_matches_ipopt(model):
     path = waypoint_path([[0, 0], [100, 0]])
     ship = ObstacleState("OV", 18.0, 3.0, -math.pi / 2 - 0.3, 1.0, 1.25, 0.29)

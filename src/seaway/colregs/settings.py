@@ -54,6 +54,10 @@ class ConstraintSettings:
     # one, the mean course over ground): a fully actuated hull can turn its bow without
     # changing its track. False: the floors bind the heading
     course_floor: bool = True
+    # with course_floor, the heading is also kept within this of the floor (deg) where a
+    # ship's floor binds, so that the mean-course row is met by one turn, not a swing
+    # out and back (None: no such row)
+    guard_slack_deg: float | None = 3.0
     apparent_heading_deg: float = 12.0
     apparent_ramp_s: float = 5.0
     floor_rate_deg_s: float = 6.0
@@ -64,6 +68,10 @@ class ConstraintSettings:
     # the heading the ASV returns to: the path tangent (or the committed heading, if to
     # port of it) less this intercept allowance, deg
     commit_return_margin_deg: float = 15.0
+    # from the first risk of collision by the straight-line CPA (within
+    # commit_risk_horizon_s), before any role, no turn towards a ship on the port side or
+    # ahead until it is past and clear (the commitment floor from the heading then)
+    commit_from_risk: bool = True
     # a released ship is recommitted on a straight-line risk within this look-ahead, s
     commit_risk_horizon_s: float = 60.0
     # released only once past and clear for this long (seconds)

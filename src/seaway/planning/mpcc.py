@@ -110,6 +110,7 @@ class MPCCPlanner:
         self._entry: dict[str, tuple[float, float]] = {}   # (heading, time) at entry
         self._peak: dict[str, float] = {}    # the most starboard heading since entry
         self._acted: dict[str, Role] = {}    # the role taken at entry
+        self._watch: dict[str, float] = {}   # ships at risk before a role: peak heading
         self._rule_stages: np.ndarray | None = None   # set by each ``_floor``
         self._cleared: set[str] = set()      # GW/EM ships found past and clear since entry
         self._clear_since: dict[str, float] = {}   # since when each has been past and clear
@@ -149,10 +150,9 @@ class MPCCPlanner:
 
     def _entries(self, t: float, y: np.ndarray, prev: dict[str, Role]
                  ) -> dict[str, tuple[float, float]]:
-        """Heading and time at entry of every GW or EM role held now; the most starboard
-        heading since (``_peak``, unwrapped near the entry heading). The heading, not the
-        course: drift transients would ratchet the peak up, and the floors bind it."""
-        psi = float(y[2])
+        """Angle (``_committed``) and time at entry of every GW or EM role held now; the
+        most starboard angle since (``_peak``, unwrapped near the entry)."""
+        psi = self._committed(y)
         keep = self.cfg.constraints.heading_floors and self.cfg.constraints.commit_until_clear
         for name, role in self.roles.items():
             if role is Role.STAND_ON:
@@ -168,6 +168,7 @@ class MPCCPlanner:
                 # a new role (a kept commitment taken up again keeps its entry and peak)
                 self._entry[name] = (psi, t)
                 self._peak[name] = psi
+                self._watch.pop(name, None)
                 self._cleared.discard(name)
                 self._acted[name] = role
             else:
@@ -192,6 +193,8 @@ class MPCCPlanner:
         for sh in obs.obstacles:
             role = self.roles.get(sh.name, Role.STAND_ON)
             if sh.name not in self._entry:
+                if cfg.commit_from_risk and (w := self._watch_floor(y, sh, Zs)) is not None:
+                    floor = np.maximum(floor, w)
                 continue
             e = encounter(y, sh)
             clear_m = self.rho + sh.radius + self.cfg.roles.rho_s_m
@@ -208,8 +211,9 @@ class MPCCPlanner:
                     # a risk of collision again (the ASV turning back towards the ship,
                     # say): a new commitment from the present heading
                     self._cleared.discard(sh.name)
-                    self._peak[sh.name] = psi - 2 * math.pi * round(
-                        (psi - self._entry[sh.name][0]) / (2 * math.pi))
+                    chi = self._committed(y)
+                    self._peak[sh.name] = chi - 2 * math.pi * round(
+                        (chi - self._entry[sh.name][0]) / (2 * math.pi))
             if sh.name in self._cleared:
                 continue
             wrap = 2 * math.pi * round((psi - self._entry[sh.name][0]) / (2 * math.pi))
@@ -229,6 +233,43 @@ class MPCCPlanner:
                                                     t - t_e, psi, cfg, acted))
         self._rule_stages = floor[1:] > corridor     # stages where a ship's floor binds
         return floor[1:] if np.isfinite(floor[1:]).any() else None
+
+    def _watch_floor(self, y: np.ndarray, sh: ObstacleState, Zs: np.ndarray
+                     ) -> np.ndarray | None:
+        """Rules 14, 15 and 17 (c) before a role is taken: from the first risk of
+        collision by the straight-line CPA (d_CPA below rho + rho^i + rho_s within
+        ``commit_risk_horizon_s``) until the ship is past and clear, the ASV does not turn
+        towards it: ``commitment_floor`` from the most starboard heading since the risk
+        began, held ``clear_hold_s`` beyond the stage predicted past and clear so that
+        the ship is past and clear before the ASV turns. No half-space and no alteration
+        is asked for: the role FSM acts at rho_enc (None when the ship is not watched)."""
+        cfg = self.cfg.constraints
+        psi, chi, name = float(y[2]), self._committed(y), sh.name
+        e = encounter(y, sh)
+        clear_m = self.rho + sh.radius + self.cfg.roles.rho_s_m
+        trend = self._range_trend(y, sh)
+        if name not in self._watch:
+            if not (trend < 0 and e.d_cpa < clear_m and e.t_cpa <= cfg.commit_risk_horizon_s):
+                return None
+            self._watch[name] = chi
+        if trend > 0 and e.d >= clear_m:
+            del self._watch[name]           # past and clear
+            return None
+        peak = self._watch[name]
+        peak = max(peak, chi + 2 * math.pi * round((peak - chi) / (2 * math.pi)))
+        self._watch[name] = peak
+        peak += 2 * math.pi * round((psi - peak) / (2 * math.pi))
+        ret = np.minimum(self._tangents(Zs, peak), peak) - math.radians(
+            cfg.commit_return_margin_deg)
+        return commitment_floor(Zs[:, :2], ret, sh, self.prob.size.dk_s, peak, psi, clear_m,
+                                cfg, hold_s=cfg.clear_hold_s)
+
+    def _committed(self, y: np.ndarray) -> float:
+        """The angle alterations and commitments are measured in: the course over ground
+        where the floors bind the track, else the heading."""
+        if self.cfg.constraints.course_floor and self.track_floor:
+            return self._course(y)
+        return float(y[2])
 
     def _course(self, y: np.ndarray) -> float:
         """The course over ground psi + atan2(v, max(u, COURSE_MIN_SURGE)), rad."""
@@ -357,10 +398,31 @@ class MPCCPlanner:
         L[:, :, :2] = hs.L[1:, cols]
         lv = hs.l[1:, cols]
         if floor is not None and len(cols) < m:
-            A, b = self._floor_row(Zs, floor, self._course(y))
-            L = np.concatenate([L, A[:, None]], axis=1)
-            lv = np.concatenate([lv, b[:, None]], axis=1)
+            rows = [self._floor_row(Zs, floor, self._course(y))]
+            if len(cols) + 1 < m and (guard := self._heading_guard(floor)) is not None:
+                rows.append(guard)
+            L = np.concatenate([L, np.stack([A for A, _ in rows], axis=1)], axis=1)
+            lv = np.concatenate([lv, np.stack([b for _, b in rows], axis=1)], axis=1)
         return hs, cols, L, lv
+
+    def _heading_guard(self, floor: np.ndarray, rule_stages: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray] | None:
+        """With track floors, a second row at the stages where a ship's floor binds:
+        psi_k >= floor_k - ``guard_slack_deg``. The track row bounds the mean course from
+        the present position, which a plan meets by swinging out and back; the guard
+        keeps the heading from coming back, so the plan turns once and holds. None
+        without track floors or binding stages."""
+        cfg = self.cfg.constraints
+        if not (cfg.course_floor and self.track_floor) or cfg.guard_slack_deg is None:
+            return None
+        rule = self._rule_stages if rule_stages is None else rule_stages
+        if rule is None or not rule.any():
+            return None
+        A = np.zeros((len(floor), NA))
+        A[rule, 2] = -FLOOR_SCALE
+        b = np.ones(len(floor))
+        b[rule] = -FLOOR_SCALE * (floor[rule] - math.radians(cfg.guard_slack_deg))
+        return A, b
 
     def _floor_row(self, Zs: np.ndarray, floor: np.ndarray, track_now: float,
                    rule_stages: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
