@@ -232,14 +232,14 @@ def test_no_turn_towards_a_ship_at_risk_before_any_role(model):
     # a ship 30 m ahead, 3 m to port, southbound at 1 m/s: d_CPA 3 m < rho + rho^i + rho_s
     # (3.29 m) in 15 s, so from the first risk the ASV may not turn to port of the most
     # starboard course since (less the 1.5 deg tolerance) while the ship is ahead
-    pl = _planner(model)
+    pl = _planner(model, early_alteration=False)
     ship = ObstacleState("OV", 30.0, -3.0, math.pi, 1.0, 1.25, 0.29)
     tol = math.radians(1.5)
 
     def floor(psi):
         y = np.array([0.0, 0.0, psi, 1.0, 0.0, 0.0])
         Zs, _ = pl._initial_guess(np.concatenate([y, [0.0]]))
-        return pl._watch_floor(y, ship, Zs)
+        return pl._watch_floor(0.0, y, ship, Zs)
 
     np.testing.assert_allclose(floor(0.0), [-tol] * 4)
     np.testing.assert_allclose(floor(0.2), [0.2 - tol] * 4)
@@ -249,13 +249,37 @@ def test_no_turn_towards_a_ship_at_risk_before_any_role(model):
                                + [0.2 - tol])
     clear = ObstacleState("OV2", 30.0, -12.0, math.pi, 1.0, 1.25, 0.29)     # d_CPA 12 m
     y = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
-    assert pl._watch_floor(y, clear, pl._initial_guess(np.r_[y, 0.0])[0]) is None
+    assert pl._watch_floor(0.0, y, clear, pl._initial_guess(np.r_[y, 0.0])[0]) is None
     past = ObstacleState("OV", -5.0, -3.0, math.pi, 1.0, 1.25, 0.29)       # astern, opening
-    assert pl._watch_floor(y, past, pl._initial_guess(np.r_[y, 0.0])[0]) is None
+    assert pl._watch_floor(0.0, y, past, pl._initial_guess(np.r_[y, 0.0])[0]) is None
     assert "OV" not in pl._watch
     off = _planner(model, commit_from_risk=False)
     off._floor(0.0, y, _obs(0.0, y, [ship]), off._initial_guess(np.r_[y, 0.0])[0])
     assert not off._watch
+
+
+def test_early_alteration_from_the_first_risk_carried_into_the_role(model):
+    # the same head-on ship, 2 s after the first risk at course 0: the alteration floor
+    # of 12 deg reached 5 s after the risk, 12 (2 + 0.25 k) / 5 deg at stage k, from the
+    # course then; capped at 1.5 deg a stage from the present course 0.05 rad
+    pl = _planner(model)
+    ship = ObstacleState("OV", 30.0, -3.0, math.pi, 1.0, 1.25, 0.29)
+    y0 = np.array([0.0, 0.0, 0.0, 1.0, 0.0, 0.0])
+    pl._watch_floor(0.0, y0, ship, pl._initial_guess(np.r_[y0, 0.0])[0])
+    y = np.array([2.0, 0.0, 0.05, 1.0, 0.0, 0.0])
+    got = pl._watch_floor(2.0, y, ship, pl._initial_guess(np.r_[y, 0.0])[0])
+    ramp = np.radians([12.0 * (2.0 + 0.25 * k) / 5.0 for k in range(4)])
+    cap = 0.05 + np.radians(1.5) * np.arange(4)
+    np.testing.assert_allclose(got, np.minimum(ramp, cap))
+    # the role FSM takes GW at rho_enc: the entry is the first risk's, not the present
+    pl.roles = {"OV": Role.GIVE_WAY}
+    pl._entries(3.0, y, {})
+    assert pl._entry["OV"] == (0.0, 0.0) and pl._peak["OV"] == pytest.approx(0.05)
+    # a ship crossing from port (the ASV stands on): no alteration, only the commitment
+    port = ObstacleState("OP", 15.0, -15.0, math.pi / 2, 1.0, 1.25, 0.29)
+    got = pl._watch_floor(0.0, y0, port, pl._initial_guess(np.r_[y0, 0.0])[0])
+    np.testing.assert_allclose(got, [-math.radians(1.5)] * 4)
+    assert not pl._watch["OP"].gives_way
 
 
 def test_heading_guard_rows_by_hand(model):
@@ -588,8 +612,6 @@ def _head_on_evaluation(**constraints):
     return evaluate_run(res)
 
 
-@pytest.mark.xfail(strict=True, reason="issue 21: the ASV turns back to port at abeam, "
-                   "before the head-on ship is past and clear")
 def test_alteration_held_until_the_head_on_ship_is_past_and_clear():
     # the default planner keeps its starboard alteration of course while the ship is on
     # the port bow, until the two open beyond rho + rho^i + rho_s

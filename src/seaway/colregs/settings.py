@@ -72,6 +72,9 @@ class ConstraintSettings:
     # commit_risk_horizon_s), before any role, no turn towards a ship on the port side or
     # ahead until it is past and clear (the commitment floor from the heading then)
     commit_from_risk: bool = True
+    # and, where the geometry at that first risk makes the ASV give way, the alteration
+    # floor from the course then (no half-space until rho_enc): early action, Rule 8 (a)
+    early_alteration: bool = True
     # a released ship is recommitted on a straight-line risk within this look-ahead, s
     commit_risk_horizon_s: float = 60.0
     # released only once past and clear for this long (seconds)

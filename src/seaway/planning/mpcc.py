@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from seaway.colregs.constraints import Halfspaces, commitment_floor, generate, heading_floor
-from seaway.colregs.encounter import assess, ego_velocity, encounter
+from seaway.colregs.encounter import assess, ego_velocity, encounter, terms
 from seaway.colregs.settings import ConstraintSettings
 from seaway.paths import Path
 from seaway.planning import rti
@@ -84,6 +84,16 @@ def _column_name(ships: tuple, hs: Halfspaces, c: int) -> str:
     return name if c < len(ships) else f"{name} (Rule 8.b)"
 
 
+@dataclass
+class _Watch:
+    """A ship at risk of collision before any role (``MPCCPlanner._watch_floor``)."""
+
+    entry: float       # the course at the first risk, rad
+    since: float       # the time of the first risk, s
+    peak: float        # the most starboard course since, rad
+    gives_way: bool    # the ASV alters for it (Rule 8 (a), early action)
+
+
 class MPCCPlanner:
     """Controller protocol implementation of the chapter-3 planner."""
 
@@ -110,7 +120,7 @@ class MPCCPlanner:
         self._entry: dict[str, tuple[float, float]] = {}   # (heading, time) at entry
         self._peak: dict[str, float] = {}    # the most starboard heading since entry
         self._acted: dict[str, Role] = {}    # the role taken at entry
-        self._watch: dict[str, float] = {}   # ships at risk before a role: peak heading
+        self._watch: dict[str, _Watch] = {}  # ships at risk before a role
         self._rule_stages: np.ndarray | None = None   # set by each ``_floor``
         self._cleared: set[str] = set()      # GW/EM ships found past and clear since entry
         self._clear_since: dict[str, float] = {}   # since when each has been past and clear
@@ -168,7 +178,11 @@ class MPCCPlanner:
                 # a new role (a kept commitment taken up again keeps its entry and peak)
                 self._entry[name] = (psi, t)
                 self._peak[name] = psi
-                self._watch.pop(name, None)
+                if (w := self._watch.pop(name, None)) is not None and w.gives_way:
+                    # the alteration began at the first risk: the role continues it
+                    wrap = 2 * math.pi * round((psi - w.entry) / (2 * math.pi))
+                    self._entry[name] = (w.entry + wrap, w.since)
+                    self._peak[name] = max(psi, w.peak + wrap)
                 self._cleared.discard(name)
                 self._acted[name] = role
             else:
@@ -193,7 +207,7 @@ class MPCCPlanner:
         for sh in obs.obstacles:
             role = self.roles.get(sh.name, Role.STAND_ON)
             if sh.name not in self._entry:
-                if cfg.commit_from_risk and (w := self._watch_floor(y, sh, Zs)) is not None:
+                if cfg.commit_from_risk and (w := self._watch_floor(t, y, sh, Zs)) is not None:
                     floor = np.maximum(floor, w)
                 continue
             e = encounter(y, sh)
@@ -234,15 +248,18 @@ class MPCCPlanner:
         self._rule_stages = floor[1:] > corridor     # stages where a ship's floor binds
         return floor[1:] if np.isfinite(floor[1:]).any() else None
 
-    def _watch_floor(self, y: np.ndarray, sh: ObstacleState, Zs: np.ndarray
+    def _watch_floor(self, t: float, y: np.ndarray, sh: ObstacleState, Zs: np.ndarray
                      ) -> np.ndarray | None:
-        """Rules 14, 15 and 17 (c) before a role is taken: from the first risk of
-        collision by the straight-line CPA (d_CPA below rho + rho^i + rho_s within
-        ``commit_risk_horizon_s``) until the ship is past and clear, the ASV does not turn
-        towards it: ``commitment_floor`` from the most starboard heading since the risk
-        began, held ``clear_hold_s`` beyond the stage predicted past and clear so that
-        the ship is past and clear before the ASV turns. No half-space and no alteration
-        is asked for: the role FSM acts at rho_enc (None when the ship is not watched)."""
+        """Rules 8, 14-17 before a role is taken, from the first risk of collision by the
+        straight-line CPA (d_CPA below rho + rho^i + rho_s within
+        ``commit_risk_horizon_s``) until the ship is past and clear; None for a ship not
+        watched. The ASV does not turn towards the ship: ``commitment_floor`` from the
+        most starboard course since the risk began, held ``clear_hold_s`` beyond the
+        stage predicted past and clear so that the ship is past and clear before the ASV
+        turns. With ``early_alteration``, a ship the geometry at that first risk makes the
+        ASV give way to (head-on, crossing from starboard, overtaking, not power-driven)
+        also gets the alteration floor of ``heading_floor`` from the course then: Rule 8
+        (a), early action, with no half-space until the role FSM acts at rho_enc."""
         cfg = self.cfg.constraints
         psi, chi, name = float(y[2]), self._committed(y), sh.name
         e = encounter(y, sh)
@@ -251,18 +268,25 @@ class MPCCPlanner:
         if name not in self._watch:
             if not (trend < 0 and e.d_cpa < clear_m and e.t_cpa <= cfg.commit_risk_horizon_s):
                 return None
-            self._watch[name] = chi
+            tm = terms(e, self.rho, sh.radius, self.cfg.roles)
+            gives_way = (tm.hdn or tm.str or (tm.brn and (tm.ovr or tm.stb))
+                         or sh.status.forces_give_way)
+            self._watch[name] = _Watch(chi, t, chi, gives_way and cfg.early_alteration)
         if trend > 0 and e.d >= clear_m:
             del self._watch[name]           # past and clear
             return None
-        peak = self._watch[name]
-        peak = max(peak, chi + 2 * math.pi * round((peak - chi) / (2 * math.pi)))
-        self._watch[name] = peak
-        peak += 2 * math.pi * round((psi - peak) / (2 * math.pi))
+        w = self._watch[name]
+        w.peak = max(w.peak, chi + 2 * math.pi * round((w.peak - chi) / (2 * math.pi)))
+        wrap = 2 * math.pi * round((psi - w.peak) / (2 * math.pi))
+        peak, dk = w.peak + wrap, self.prob.size.dk_s
         ret = np.minimum(self._tangents(Zs, peak), peak) - math.radians(
             cfg.commit_return_margin_deg)
-        return commitment_floor(Zs[:, :2], ret, sh, self.prob.size.dk_s, peak, psi, clear_m,
-                                cfg, hold_s=cfg.clear_hold_s)
+        floor = commitment_floor(Zs[:, :2], ret, sh, dk, peak, psi, clear_m, cfg,
+                                 hold_s=cfg.clear_hold_s)
+        if w.gives_way and trend <= 0:
+            floor = np.maximum(floor, heading_floor(
+                Zs[:, :2], Zs[:, 2], sh, dk, w.entry + wrap, t - w.since, psi, cfg))
+        return floor
 
     def _committed(self, y: np.ndarray) -> float:
         """The angle alterations and commitments are measured in: the course over ground
