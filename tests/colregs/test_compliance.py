@@ -330,10 +330,16 @@ def test_far_ship_is_none_and_summary_is_json():
 
 @pytest.fixture(scope="module")
 def real_head_on():
-    from seaway.scenarios.loader import build_run, load_scenario
+    import yaml
+
+    from seaway.scenarios.loader import build_run, validate_mapping
     from seaway.sim.loop import simulate
 
-    sc = load_scenario(ROOT / "scenarios" / "head_on.yaml")
+    # the role windows of these checks need the GW role: without early alteration (which
+    # clears the ship before rho_enc, so that the FSM never takes GW)
+    raw = yaml.safe_load((ROOT / "scenarios" / "head_on.yaml").read_text())
+    raw["planner"].setdefault("constraints", {})["early_alteration"] = False
+    sc = validate_mapping(raw)
     r = build_run(sc)
     # 44 s covers the whole encounter (role 19.75-41 s, closest approach at 30 s)
     cfg = dataclasses.replace(r.config, duration_s=44.0)

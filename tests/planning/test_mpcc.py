@@ -319,7 +319,9 @@ def test_short_closed_loop_starboard_crossing(backend):
     res = simulate(sc.name, r.plant, r.x0, r.path, r.ships, r.controller, r.config)
     s = summarize(res)
     assert not s["collided"]
-    assert s["roles"]["OV1"][:2] == ["SO", "GW"]
+    # the alteration from the first risk clears the ship before rho_enc: no GW role
+    # is needed, and never an emergency
+    assert s["roles"]["OV1"] == ["SO"]
     # IPOPT's 0.5 s wall-time cap can cut a few solves short on a loaded machine
     assert s["solver_failures"] <= (0 if backend == "rti" else 3)
     # the ASV turned to starboard (east) and passed astern of the westbound ship
