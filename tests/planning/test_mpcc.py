@@ -282,6 +282,56 @@ def test_early_alteration_from_the_first_risk_carried_into_the_role(model):
     assert not pl._watch["OP"].gives_way
 
 
+def test_ceiling_rows_by_hand(model):
+    pl = _planner(model)
+    Zs = np.zeros((4, NZ))
+    Zs[0, :2] = (2.0, 3.0)
+    # ceiling north: y_k <= 3 (not east of the start); ceiling east: -x_k <= -2
+    A, b = pl._ceiling_row(Zs, np.array([0.0, math.pi / 2, math.pi / 2]), 0.0)
+    np.testing.assert_allclose(A, [[0, 1, 0], [-1, 0, 0], [-1, 0, 0]], atol=1e-12)
+    np.testing.assert_allclose(b, [3.0, -2.0, -2.0], atol=1e-12)
+    # from a present course east, a ceiling north is reached at 0.75 deg a stage after
+    # four stages
+    A, _ = pl._ceiling_row(Zs, np.zeros(6), math.pi / 2)
+    np.testing.assert_allclose(np.degrees(np.arctan2(-A[:, 0], A[:, 1])),
+                               [90, 90, 90, 90, 89.25, 88.5], atol=1e-12)
+
+
+def test_stand_on_keeps_its_course_unless_giving_way(model):
+    # a ship crossing from port (the ASV stands on): the course then, 0.1 rad, is kept
+    # within 4 deg at every stage: floor (the commitment's 1.5 deg where it is higher)
+    # and ceiling
+    pl = _planner(model)
+    port = ObstacleState("OP", 15.0, -15.0, math.pi / 2, 1.0, 1.25, 0.29)
+    y = np.array([0.0, 0.0, 0.1, 1.0, 0.0, 0.0])
+    Zs = pl._initial_guess(np.r_[y, 0.0])[0]
+    floor = pl._floor(0.0, y, _obs(0.0, y, [port]), Zs)
+    np.testing.assert_allclose(pl._ceiling, [0.1 + math.radians(4.0)] * 3)
+    assert np.all(floor >= 0.1 - math.radians(4.0) - 1e-12)
+    y2 = y + [0.5, 0, 0.2, 0, 0, 0]             # turned to 0.3: the hold stays at 0.1
+    pl._floor(0.5, y2, _obs(0.5, y2, [port]), Zs)
+    np.testing.assert_allclose(pl._ceiling, [0.1 + math.radians(4.0)] * 3)
+    # a head-on ship too: the ASV gives way to it, and nothing is held
+    head = ObstacleState("OH", 0.5 + 30 * math.cos(0.3), 30 * math.sin(0.3), 0.3 + math.pi,
+                         1.0, 1.25, 0.29)     # dead ahead on the present course
+    pl._floor(1.0, y2, _obs(1.0, y2, [port, head]), Zs)
+    assert pl._ceiling is None and pl._hold is None
+    free = np.full(4, -np.inf)
+    assert _planner(model, stand_on_hold_deg=None)._stand_on_hold(y, free, True) is free
+
+
+def test_emergency_speed_weight_with_heading_floors(model):
+    from seaway.planning.settings import MPCCWeights as W
+
+    ship = ObstacleState("OV", 6.0, 0.5, math.pi, 1.0, 1.25, 0.29)     # inside rho_emg
+    y = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0]
+    for floors, q in ((True, W().q_u_em_floors), (False, W().q_u_em)):
+        pl = _planner(model, heading_floors=floors)
+        pl.roles = {"OV": Role.EMERGENCY}
+        sd = pl._prepare(_obs(0.0, y, [ship]))
+        assert pl.roles["OV"] is Role.EMERGENCY and sd.q_u == q
+
+
 def test_heading_guard_rows_by_hand(model):
     # where a ship's floor binds, -5 psi_k <= -5 (floor_k - 3 deg); elsewhere a free row
     pl = _planner(model)

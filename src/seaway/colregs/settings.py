@@ -75,6 +75,9 @@ class ConstraintSettings:
     # and, where the geometry at that first risk makes the ASV give way, the alteration
     # floor from the course then (no half-space until rho_enc): early action, Rule 8 (a)
     early_alteration: bool = True
+    # Rule 17 (a)(i): standing on for a watched ship (and giving way to none), the
+    # course is kept within this of the course then (deg; None: not held)
+    stand_on_hold_deg: float | None = 4.0
     # a released ship is recommitted on a straight-line risk within this look-ahead, s
     commit_risk_horizon_s: float = 60.0
     # released only once past and clear for this long (seconds)

@@ -121,6 +121,8 @@ class MPCCPlanner:
         self._peak: dict[str, float] = {}    # the most starboard heading since entry
         self._acted: dict[str, Role] = {}    # the role taken at entry
         self._watch: dict[str, _Watch] = {}  # ships at risk before a role
+        self._hold: float | None = None      # the course held standing on (Rule 17)
+        self._ceiling: np.ndarray | None = None   # its upper bound, stages 1..N
         self._rule_stages: np.ndarray | None = None   # set by each ``_floor``
         self._cleared: set[str] = set()      # GW/EM ships found past and clear since entry
         self._clear_since: dict[str, float] = {}   # since when each has been past and clear
@@ -204,11 +206,13 @@ class MPCCPlanner:
         if cfg.port_corridor_deg is not None:
             floor = self._corridor(Zs, psi, cfg)
         corridor = floor[1:].copy()
+        acting = False                 # giving way to a ship, or in an emergency
         for sh in obs.obstacles:
             role = self.roles.get(sh.name, Role.STAND_ON)
             if sh.name not in self._entry:
                 if cfg.commit_from_risk and (w := self._watch_floor(t, y, sh, Zs)) is not None:
                     floor = np.maximum(floor, w)
+                    acting |= self._watch[sh.name].gives_way
                 continue
             e = encounter(y, sh)
             clear_m = self.rho + sh.radius + self.cfg.roles.rho_s_m
@@ -230,6 +234,7 @@ class MPCCPlanner:
                         (chi - self._entry[sh.name][0]) / (2 * math.pi))
             if sh.name in self._cleared:
                 continue
+            acting = True
             wrap = 2 * math.pi * round((psi - self._entry[sh.name][0]) / (2 * math.pi))
             if cfg.commit_until_clear:
                 held = t - self._clear_since.get(sh.name, t)
@@ -245,8 +250,29 @@ class MPCCPlanner:
             acted = role if role is not Role.STAND_ON else self._acted.get(sh.name, role)
             floor = np.maximum(floor, heading_floor(Zs[:, :2], Zs[:, 2], sh, dk, psi_e + wrap,
                                                     t - t_e, psi, cfg, acted))
+        floor = self._stand_on_hold(y, floor, standing=bool(self._watch) and not acting)
         self._rule_stages = floor[1:] > corridor     # stages where a ship's floor binds
         return floor[1:] if np.isfinite(floor[1:]).any() else None
+
+    def _stand_on_hold(self, y: np.ndarray, floor: np.ndarray, standing: bool) -> np.ndarray:
+        """Rule 17 (a)(i): while the ASV stands on for a watched ship and neither gives
+        way to another nor is in an emergency, it keeps the course it had when that
+        began, within ``stand_on_hold_deg``: a floor, and a ceiling (``_ceiling``, its
+        own track row). Only with track floors; the floor with the others'."""
+        cfg = self.cfg.constraints
+        self._ceiling = None
+        if not (standing and cfg.stand_on_hold_deg is not None and cfg.course_floor
+                and self.track_floor):
+            self._hold = None
+            return floor
+        chi, psi = self._committed(y), float(y[2])
+        if self._hold is None:
+            self._hold = chi
+        hold = self._hold + 2 * math.pi * round((chi - self._hold) / (2 * math.pi))
+        tol, k = math.radians(cfg.stand_on_hold_deg), np.arange(len(floor))
+        rate = math.radians(cfg.floor_rate_deg_s) * self.prob.size.dk_s
+        self._ceiling = np.full(len(floor) - 1, hold + tol)
+        return np.maximum(floor, np.minimum(hold - tol, psi + rate * k))
 
     def _watch_floor(self, t: float, y: np.ndarray, sh: ObstacleState, Zs: np.ndarray
                      ) -> np.ndarray | None:
@@ -392,7 +418,8 @@ class MPCCPlanner:
         floor = self._floor(obs.t, y, obs, Zs)
         hs, cols, L, lv = self._pose_rows(Zs, obs, apparent, self._rotation_margin(), floor)
         w = self.cfg.weights
-        q_of = {Role.STAND_ON: w.q_u_so, Role.GIVE_WAY: w.q_u_gw, Role.EMERGENCY: w.q_u_em}
+        q_em = w.q_u_em_floors if self.cfg.constraints.heading_floors else w.q_u_em
+        q_of = {Role.STAND_ON: w.q_u_so, Role.GIVE_WAY: w.q_u_gw, Role.EMERGENCY: q_em}
         q_u = min((q_of[r] for r in self.roles.values()), default=w.q_u_so)
         shift = int(round(self.dt / dk)) if abs(self.dt / dk - round(self.dt / dk)) < 1e-9 else 0
         here = np.broadcast_to(z0[:2], Zs[:, :2].shape)     # the pull from the present offset
@@ -425,9 +452,24 @@ class MPCCPlanner:
             rows = [self._floor_row(Zs, floor, self._course(y))]
             if len(cols) + 1 < m and (guard := self._heading_guard(floor)) is not None:
                 rows.append(guard)
+            if len(cols) + len(rows) < m and self._ceiling is not None:
+                rows.append(self._ceiling_row(Zs, self._ceiling, self._course(y)))
             L = np.concatenate([L, np.stack([A for A, _ in rows], axis=1)], axis=1)
             lv = np.concatenate([lv, np.stack([b for _, b in rows], axis=1)], axis=1)
         return hs, cols, L, lv
+
+    def _ceiling_row(self, Zs: np.ndarray, ceiling: np.ndarray, track_now: float
+                     ) -> tuple[np.ndarray, np.ndarray]:
+        """A course ceiling as track rows: the bearing of p_k from p_0 at most c_k,
+        n_k^T (p_k - p_0) <= 0 with n_k = (-sin c_k, cos c_k); c_k no lower than the
+        chord of a turn at ``floor_rate_deg_s`` from the present course begun after
+        TURN_LAG_STAGES (as ``_floor_row``)."""
+        k = np.arange(1, len(ceiling) + 1)
+        rate = math.radians(self.cfg.constraints.floor_rate_deg_s) * self.prob.size.dk_s
+        c = np.maximum(ceiling, track_now - 0.5 * rate * np.maximum(k - TURN_LAG_STAGES, 0))
+        A = np.zeros((len(ceiling), NA))
+        A[:, 0], A[:, 1] = -np.sin(c), np.cos(c)
+        return A, A[:, 0] * Zs[0, 0] + A[:, 1] * Zs[0, 1]
 
     def _heading_guard(self, floor: np.ndarray, rule_stages: np.ndarray | None = None
                        ) -> tuple[np.ndarray, np.ndarray] | None:

@@ -20,6 +20,9 @@ class MPCCWeights:
     q_el: float = 1.0
     q_ec: float = 10.0
     q_u_em: float = 10.0
+    # q_u,EM with heading floors on: course before speed in an emergency (Rule 8 (b),
+    # (e)); table 3.1's q_u_em lets the ASV stop or go astern for a ship at any bearing
+    q_u_em_floors: float = 100.0
     q_u_gw: float = 1000.0
     q_u_so: float = 1000.0
     q_v: float = 250.0

@@ -168,7 +168,7 @@ ConstraintsSpec = _spec(
     "Table 3.2, geometry part: margins as multiples of the other ship's size.",
     {"alpha_give_way": _UNIT, "alpha_emergency": _UNIT,
      "port_corridor_deg": NonNegFloat | None, "return_error_m": PositiveFloat | None,
-     "guard_slack_deg": NonNegFloat | None})
+     "guard_slack_deg": NonNegFloat | None, "stand_on_hold_deg": PositiveFloat | None})
 
 
 class MPCCPlannerSpec(_Strict):
