@@ -320,6 +320,24 @@ def test_stand_on_keeps_its_course_unless_giving_way(model):
     assert _planner(model, stand_on_hold_deg=None)._stand_on_hold(y, free, True) is free
 
 
+def test_emergency_alteration_away_from_the_ship_by_hand(model):
+    # 12 deg in 5 s from the course at EM entry (0.6 deg a stage of 0.25 s), within
+    # 6 deg/s of the present heading (1.5 deg a stage): a floor for a ship to port, a
+    # ceiling for one to starboard
+    pl = _planner(model)
+    free_f, free_c = np.full(4, -np.inf), np.full(4, np.inf)
+    f, c = pl._emergency_alteration(free_f, free_c, 0.0, 0.0, 0.0, True)
+    np.testing.assert_allclose(np.degrees(f), [0.0, 0.6, 1.2, 1.8], atol=1e-12)
+    assert np.all(np.isinf(c))
+    f, c = pl._emergency_alteration(free_f, free_c, 0.0, 0.0, 0.0, False)
+    np.testing.assert_allclose(np.degrees(c), [0.0, -0.6, -1.2, -1.8], atol=1e-12)
+    assert np.all(np.isinf(f))
+    # 4 s after entry at course 0.1 rad, heading now 0.1: the ramp is at 9.6 deg and more
+    f, _ = pl._emergency_alteration(free_f, free_c, 0.1, 4.0, 0.1, True)
+    np.testing.assert_allclose(f, 0.1 + np.radians([min(9.6 + 0.6 * k, 12.0, 1.5 * k)
+                                                    for k in range(4)]))
+
+
 def test_emergency_speed_weight_with_heading_floors(model):
     from seaway.planning.settings import MPCCWeights as W
 

@@ -78,6 +78,10 @@ class ConstraintSettings:
     # Rule 17 (a)(i): standing on for a watched ship (and giving way to none), the
     # course is kept within this of the course then (deg; None: not held)
     stand_on_hold_deg: float | None = 4.0
+    # Rules 8 (b), 17 (b): in an emergency, an apparent alteration away from the ship
+    # (apparent_heading_deg: to starboard for a ship to port, to port for one to
+    # starboard); False: only Rule 17 (c)'s floor
+    emergency_alteration: bool = True
     # a released ship is recommitted on a straight-line risk within this look-ahead, s
     commit_risk_horizon_s: float = 60.0
     # released only once past and clear for this long (seconds)

@@ -206,6 +206,7 @@ class MPCCPlanner:
         if cfg.port_corridor_deg is not None:
             floor = self._corridor(Zs, psi, cfg)
         corridor = floor[1:].copy()
+        ceiling = np.full(self.prob.N + 1, np.inf)
         acting = False                 # giving way to a ship, or in an emergency
         for sh in obs.obstacles:
             role = self.roles.get(sh.name, Role.STAND_ON)
@@ -248,11 +249,37 @@ class MPCCPlanner:
                 continue                    # the apparent alteration: until the ship opens
             psi_e, t_e = self._entry[sh.name]
             acted = role if role is not Role.STAND_ON else self._acted.get(sh.name, role)
+            if acted is Role.EMERGENCY and cfg.emergency_alteration:
+                floor, ceiling = self._emergency_alteration(
+                    floor, ceiling, psi_e + wrap, t - t_e, psi, e.bearing < 0.0)
             floor = np.maximum(floor, heading_floor(Zs[:, :2], Zs[:, 2], sh, dk, psi_e + wrap,
                                                     t - t_e, psi, cfg, acted))
         floor = self._stand_on_hold(y, floor, standing=bool(self._watch) and not acting)
+        if np.isfinite(ceiling[1:]).any() and not (floor[1:] > corridor).any():
+            # a port alteration only where no ship's floor binds: never towards a ship
+            # the ASV gives way to or watches
+            self._ceiling = (ceiling[1:] if self._ceiling is None
+                             else np.minimum(self._ceiling, ceiling[1:]))
         self._rule_stages = floor[1:] > corridor     # stages where a ship's floor binds
         return floor[1:] if np.isfinite(floor[1:]).any() else None
+
+    def _emergency_alteration(self, floor: np.ndarray, ceiling: np.ndarray, psi_e: float,
+                              since_s: float, psi: float, to_port: bool
+                              ) -> tuple[np.ndarray, np.ndarray]:
+        """Rules 8 (b) and 17 (b) in an emergency: an apparent alteration away from the
+        ship, ``apparent_heading_deg`` from the course at EM entry psi_e, reached
+        ``apparent_ramp_s`` after it and never faster than ``floor_rate_deg_s`` from
+        the present heading: to starboard (a floor) for a ship on the port side, Rule
+        17 (c); to port (a ceiling) for one to starboard. Held while the ship closes."""
+        cfg = self.cfg.constraints
+        k = np.arange(len(floor))
+        dk = self.prob.size.dk_s
+        ramp = math.radians(cfg.apparent_heading_deg) * np.minimum(
+            1.0, (since_s + k * dk) / max(cfg.apparent_ramp_s, 1e-9))
+        reach = math.radians(cfg.floor_rate_deg_s) * k * dk
+        if to_port:
+            return np.maximum(floor, np.minimum(psi_e + ramp, psi + reach)), ceiling
+        return floor, np.minimum(ceiling, np.maximum(psi_e - ramp, psi - reach))
 
     def _stand_on_hold(self, y: np.ndarray, floor: np.ndarray, standing: bool) -> np.ndarray:
         """Rule 17 (a)(i): while the ASV stands on for a watched ship and neither gives
