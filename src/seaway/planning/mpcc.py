@@ -255,9 +255,10 @@ class MPCCPlanner:
             floor = np.maximum(floor, heading_floor(Zs[:, :2], Zs[:, 2], sh, dk, psi_e + wrap,
                                                     t - t_e, psi, cfg, acted))
         floor = self._stand_on_hold(y, floor, standing=bool(self._watch) and not acting)
-        if np.isfinite(ceiling[1:]).any() and not (floor[1:] > corridor).any():
+        if (np.isfinite(ceiling[1:]).any() and not (floor[1:] > corridor).any()
+                and cfg.course_floor and self.track_floor):
             # a port alteration only where no ship's floor binds: never towards a ship
-            # the ASV gives way to or watches
+            # the ASV gives way to or watches; a track row, so only with track floors
             self._ceiling = (ceiling[1:] if self._ceiling is None
                              else np.minimum(self._ceiling, ceiling[1:]))
         self._rule_stages = floor[1:] > corridor     # stages where a ship's floor binds
