@@ -25,6 +25,18 @@ def wrap_to_2pi(a: float | np.ndarray) -> float | np.ndarray:
     return np.asarray(a) % TWO_PI if isinstance(a, np.ndarray) else a % TWO_PI
 
 
+def turns(a: float | np.ndarray, ref: float | np.ndarray) -> float | np.ndarray:
+    """The whole turns (a multiple of 2 pi) that bring angle ``a`` nearest ``ref``."""
+    if isinstance(a, np.ndarray) or isinstance(ref, np.ndarray):
+        return TWO_PI * np.round((ref - a) / TWO_PI)
+    return TWO_PI * round((ref - a) / TWO_PI)
+
+
+def unwrap_near(a: float | np.ndarray, ref: float | np.ndarray) -> float | np.ndarray:
+    """Angle ``a`` plus whole turns, nearest ``ref``."""
+    return a + turns(a, ref)
+
+
 def rot2(psi: float) -> np.ndarray:
     """2x2 rotation R~(psi) from the body frame to NED (Fossen)."""
     c, s = math.cos(psi), math.sin(psi)

@@ -264,16 +264,31 @@ def heading_floor(p_hat: np.ndarray, psi_hat: np.ndarray, ship: ObstacleState, d
     rel = centres - p_hat
     c, s_ = np.cos(psi_hat), np.sin(psi_hat)
     fwd, stbd = c * rel[:, 0] + s_ * rel[:, 1], -s_ * rel[:, 0] + c * rel[:, 1]
-    k = np.arange(n1)
     if role is Role.EMERGENCY:
         where = stbd < 0.0
-        floor = np.full(n1, psi_entry - math.radians(cfg.port_tolerance_deg))
+        floor = np.minimum(psi_entry - math.radians(cfg.port_tolerance_deg),
+                           psi_now + math.radians(cfg.floor_rate_deg_s) * np.arange(n1) * dk)
     else:
         where = fwd > 0.0
-        ramp = np.minimum(1.0, (since_entry_s + k * dk) / max(cfg.apparent_ramp_s, 1e-9))
-        floor = psi_entry + math.radians(cfg.apparent_heading_deg) * ramp
-    floor = np.minimum(floor, psi_now + math.radians(cfg.floor_rate_deg_s) * k * dk)
+        floor = apparent_alteration(n1, dk, psi_entry, since_entry_s, psi_now, cfg)
     return np.where(where, floor, -np.inf)
+
+
+def apparent_alteration(n1: int, dk: float, psi_entry: float, since_entry_s: float,
+                        psi_now: float, cfg: ConstraintSettings, sign: float = 1.0
+                        ) -> np.ndarray:
+    """psi_entry + sign H min(1, (t_e + k dk) / T) per stage k = 0..n1-1, reached no
+    faster than ``floor_rate_deg_s`` from psi_now: the apparent alteration of Rule 8 (b)
+    to starboard (sign +1, a floor) or to port (sign -1, a ceiling). H, T:
+    ``apparent_heading_deg``, ``apparent_ramp_s``; t_e = ``since_entry_s``."""
+    k = np.arange(n1)
+    ramp = np.minimum(1.0, (since_entry_s + k * dk) / max(cfg.apparent_ramp_s, 1e-9))
+    reach = math.radians(cfg.floor_rate_deg_s) * k * dk
+    if sign > 0:
+        return np.minimum(psi_entry + math.radians(cfg.apparent_heading_deg) * ramp,
+                          psi_now + reach)
+    return np.maximum(psi_entry - math.radians(cfg.apparent_heading_deg) * ramp,
+                      psi_now - reach)
 
 
 def _bearing_deg(rel: np.ndarray, heading: float | np.ndarray) -> np.ndarray:

@@ -68,15 +68,18 @@ class ConstraintSettings:
     # the heading the ASV returns to: the path tangent (or the committed heading, if to
     # port of it) less this intercept allowance, deg
     commit_return_margin_deg: float = 15.0
-    # from the first risk of collision by the straight-line CPA (within
-    # commit_risk_horizon_s), before any role, no turn towards a ship on the port side or
-    # ahead until it is past and clear (the commitment floor from the heading then)
+    # the rules apply from the first risk of collision by the straight-line CPA (within
+    # commit_risk_horizon_s), while the FSM holds no role yet: no turn towards a ship on
+    # the port side or ahead until it is past and clear (the commitment floor, from the
+    # most starboard course since that risk)
     commit_from_risk: bool = True
     # and, where the geometry at that first risk makes the ASV give way, the alteration
-    # floor from the course then (no half-space until rho_enc): early action, Rule 8 (a)
+    # floor from the course at that risk (no half-space until rho_enc): early action,
+    # Rule 8 (a)
     early_alteration: bool = True
     # Rule 17 (a)(i): standing on for a watched ship (and giving way to none), the
-    # course is kept within this of the course then (deg; None: not held)
+    # course is kept within this of the course the stand-on duty starts with (deg;
+    # None: not held)
     stand_on_hold_deg: float | None = 4.0
     # Rules 8 (b), 17 (b): in an emergency, an apparent alteration away from the ship
     # (apparent_heading_deg: to starboard for a ship to port, to port for one to

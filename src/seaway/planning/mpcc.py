@@ -17,9 +17,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from seaway.colregs.constraints import Halfspaces, commitment_floor, generate, heading_floor
+from seaway.colregs.constraints import (
+    Halfspaces,
+    apparent_alteration,
+    commitment_floor,
+    generate,
+    heading_floor,
+)
 from seaway.colregs.encounter import assess, ego_velocity, encounter, terms
 from seaway.colregs.settings import ConstraintSettings
+from seaway.geometry import turns, unwrap_near
 from seaway.paths import Path
 from seaway.planning import rti
 from seaway.planning.backends import Backend, IpoptBackend, PlanResult, SolveStatus, WarmStart
@@ -84,9 +91,18 @@ def _column_name(ships: tuple, hs: Halfspaces, c: int) -> str:
     return name if c < len(ships) else f"{name} (Rule 8.b)"
 
 
+def _bearing_rows(p0: np.ndarray, angle: np.ndarray, sign: float
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Rows a_k^T p_k <= b_k bounding the bearing of p_k from p0 by angle_k: from below
+    (sign +1, a = (sin, -cos)) or from above (sign -1, a = (-sin, cos)); b_k = a_k^T p0."""
+    a = np.column_stack([sign * np.sin(angle), -sign * np.cos(angle)])
+    return a, a[:, 0] * p0[0] + a[:, 1] * p0[1]
+
+
 @dataclass
 class _Watch:
-    """A ship at risk of collision before any role (``MPCCPlanner._watch_floor``)."""
+    """A ship at risk of collision while the FSM holds no role towards it
+    (``MPCCPlanner._watch_floor``)."""
 
     entry: float       # the course at the first risk, rad
     since: float       # the time of the first risk, s
@@ -120,7 +136,7 @@ class MPCCPlanner:
         self._entry: dict[str, tuple[float, float]] = {}   # (heading, time) at entry
         self._peak: dict[str, float] = {}    # the most starboard heading since entry
         self._acted: dict[str, Role] = {}    # the role taken at entry
-        self._watch: dict[str, _Watch] = {}  # ships at risk before a role
+        self._watch: dict[str, _Watch] = {}  # ships at risk, no role held yet
         self._hold: float | None = None      # the course held standing on (Rule 17)
         self._ceiling: np.ndarray | None = None   # its upper bound, stages 1..N
         self._rule_stages: np.ndarray | None = None   # set by each ``_floor``
@@ -182,14 +198,14 @@ class MPCCPlanner:
                 self._peak[name] = psi
                 if (w := self._watch.pop(name, None)) is not None and w.gives_way:
                     # the alteration began at the first risk: the role continues it
-                    wrap = 2 * math.pi * round((psi - w.entry) / (2 * math.pi))
+                    wrap = turns(w.entry, psi)
                     self._entry[name] = (w.entry + wrap, w.since)
                     self._peak[name] = max(psi, w.peak + wrap)
                 self._cleared.discard(name)
                 self._acted[name] = role
             else:
                 peak = self._peak.get(name, psi)
-                now = psi + 2 * math.pi * round((peak - psi) / (2 * math.pi))
+                now = unwrap_near(psi, peak)
                 self._peak[name] = max(peak, now)
         return self._entry
 
@@ -198,6 +214,7 @@ class MPCCPlanner:
         """The floor of Rules 8.b, 13-15 (GW) and 17 (c) (EM) over stages 1..N, in
         heading terms (None if inactive); ``_floor_row`` applies it to the track."""
         cfg = self.cfg.constraints
+        self._ceiling = None
         if not cfg.heading_floors:
             return None
         floor = np.full(self.prob.N + 1, -np.inf)
@@ -230,13 +247,12 @@ class MPCCPlanner:
                     # a risk of collision again (the ASV turning back towards the ship,
                     # say): a new commitment from the present heading
                     self._cleared.discard(sh.name)
-                    chi = self._committed(y)
-                    self._peak[sh.name] = chi - 2 * math.pi * round(
-                        (chi - self._entry[sh.name][0]) / (2 * math.pi))
+                    self._peak[sh.name] = unwrap_near(self._committed(y),
+                                                      self._entry[sh.name][0])
             if sh.name in self._cleared:
                 continue
             acting = True
-            wrap = 2 * math.pi * round((psi - self._entry[sh.name][0]) / (2 * math.pi))
+            wrap = turns(self._entry[sh.name][0], psi)
             if cfg.commit_until_clear:
                 held = t - self._clear_since.get(sh.name, t)
                 peak = self._peak[sh.name] + wrap
@@ -272,15 +288,11 @@ class MPCCPlanner:
         ``apparent_ramp_s`` after it and never faster than ``floor_rate_deg_s`` from
         the present heading: to starboard (a floor) for a ship on the port side, Rule
         17 (c); to port (a ceiling) for one to starboard. Held while the ship closes."""
-        cfg = self.cfg.constraints
-        k = np.arange(len(floor))
-        dk = self.prob.size.dk_s
-        ramp = math.radians(cfg.apparent_heading_deg) * np.minimum(
-            1.0, (since_s + k * dk) / max(cfg.apparent_ramp_s, 1e-9))
-        reach = math.radians(cfg.floor_rate_deg_s) * k * dk
+        alt = apparent_alteration(len(floor), self.prob.size.dk_s, psi_e, since_s, psi,
+                                  self.cfg.constraints, 1.0 if to_port else -1.0)
         if to_port:
-            return np.maximum(floor, np.minimum(psi_e + ramp, psi + reach)), ceiling
-        return floor, np.minimum(ceiling, np.maximum(psi_e - ramp, psi - reach))
+            return np.maximum(floor, alt), ceiling
+        return floor, np.minimum(ceiling, alt)
 
     def _stand_on_hold(self, y: np.ndarray, floor: np.ndarray, standing: bool) -> np.ndarray:
         """Rule 17 (a)(i): while the ASV stands on for a watched ship and neither gives
@@ -288,7 +300,6 @@ class MPCCPlanner:
         began, within ``stand_on_hold_deg``: a floor, and a ceiling (``_ceiling``, its
         own track row). Only with track floors; the floor with the others'."""
         cfg = self.cfg.constraints
-        self._ceiling = None
         if not (standing and cfg.stand_on_hold_deg is not None and cfg.course_floor
                 and self.track_floor):
             self._hold = None
@@ -296,7 +307,7 @@ class MPCCPlanner:
         chi, psi = self._committed(y), float(y[2])
         if self._hold is None:
             self._hold = chi
-        hold = self._hold + 2 * math.pi * round((chi - self._hold) / (2 * math.pi))
+        hold = unwrap_near(self._hold, chi)
         tol, k = math.radians(cfg.stand_on_hold_deg), np.arange(len(floor))
         rate = math.radians(cfg.floor_rate_deg_s) * self.prob.size.dk_s
         self._ceiling = np.full(len(floor) - 1, hold + tol)
@@ -304,7 +315,7 @@ class MPCCPlanner:
 
     def _watch_floor(self, t: float, y: np.ndarray, sh: ObstacleState, Zs: np.ndarray
                      ) -> np.ndarray | None:
-        """Rules 8, 14-17 before a role is taken, from the first risk of collision by the
+        """Rules 8, 14-17 while no role is held, from the first risk of collision by the
         straight-line CPA (d_CPA below rho + rho^i + rho_s within
         ``commit_risk_horizon_s``) until the ship is past and clear; None for a ship not
         watched. The ASV does not turn towards the ship: ``commitment_floor`` from the
@@ -312,8 +323,8 @@ class MPCCPlanner:
         stage predicted past and clear so that the ship is past and clear before the ASV
         turns. With ``early_alteration``, a ship the geometry at that first risk makes the
         ASV give way to (head-on, crossing from starboard, overtaking, not power-driven)
-        also gets the alteration floor of ``heading_floor`` from the course then: Rule 8
-        (a), early action, with no half-space until the role FSM acts at rho_enc."""
+        also gets the alteration floor of ``heading_floor`` from the course at that risk:
+        Rule 8 (a), early action, with no half-space until the role FSM acts at rho_enc."""
         cfg = self.cfg.constraints
         psi, chi, name = float(y[2]), self._committed(y), sh.name
         e = encounter(y, sh)
@@ -330,8 +341,8 @@ class MPCCPlanner:
             del self._watch[name]           # past and clear
             return None
         w = self._watch[name]
-        w.peak = max(w.peak, chi + 2 * math.pi * round((w.peak - chi) / (2 * math.pi)))
-        wrap = 2 * math.pi * round((psi - w.peak) / (2 * math.pi))
+        w.peak = max(w.peak, unwrap_near(chi, w.peak))
+        wrap = turns(w.peak, psi)
         peak, dk = w.peak + wrap, self.prob.size.dk_s
         ret = np.minimum(self._tangents(Zs, peak), peak) - math.radians(
             cfg.commit_return_margin_deg)
@@ -365,7 +376,7 @@ class MPCCPlanner:
     def _tangents(self, Zs: np.ndarray, near: float | np.ndarray) -> np.ndarray:
         """The path tangent at each predicted arc length, unwrapped near ``near``."""
         tan = self.path.tangent_angles(np.clip(Zs[:, 6], 0.0, self.path.length))
-        return tan + 2 * math.pi * np.round((near - tan) / (2 * math.pi))
+        return unwrap_near(tan, near)
 
     def _corridor(self, Zs: np.ndarray, psi_now: float, cfg: ConstraintSettings
                   ) -> np.ndarray:
@@ -439,7 +450,7 @@ class MPCCPlanner:
         if first and self._plan is not None:
             self._duals = (None, None)
         Zs, Us = self._initial_guess(z0) if first else _shift(*self._plan, self.dt / dk)
-        Zs[:, 2] += 2 * math.pi * round((y[2] - Zs[0, 2]) / (2 * math.pi))
+        Zs[:, 2] += turns(Zs[0, 2], y[2])
         Zs[:, 6] += self._s - Zs[0, 6]
         Zs[0] = z0
 
@@ -477,11 +488,12 @@ class MPCCPlanner:
         L[:, :, :2] = hs.L[1:, cols]
         lv = hs.l[1:, cols]
         if floor is not None and len(cols) < m:
-            rows = [self._floor_row(Zs, floor, self._course(y))]
+            chi = self._course(y)
+            rows = [self._floor_row(Zs, floor, chi)]
             if len(cols) + 1 < m and (guard := self._heading_guard(floor)) is not None:
                 rows.append(guard)
             if len(cols) + len(rows) < m and self._ceiling is not None:
-                rows.append(self._ceiling_row(Zs, self._ceiling, self._course(y)))
+                rows.append(self._ceiling_row(Zs, self._ceiling, chi))
             L = np.concatenate([L, np.stack([A for A, _ in rows], axis=1)], axis=1)
             lv = np.concatenate([lv, np.stack([b for _, b in rows], axis=1)], axis=1)
         return hs, cols, L, lv
@@ -492,12 +504,10 @@ class MPCCPlanner:
         n_k^T (p_k - p_0) <= 0 with n_k = (-sin c_k, cos c_k); c_k no lower than the
         chord of a turn at ``floor_rate_deg_s`` from the present course begun after
         TURN_LAG_STAGES (as ``_floor_row``)."""
-        k = np.arange(1, len(ceiling) + 1)
-        rate = math.radians(self.cfg.constraints.floor_rate_deg_s) * self.prob.size.dk_s
-        c = np.maximum(ceiling, track_now - 0.5 * rate * np.maximum(k - TURN_LAG_STAGES, 0))
+        c = np.maximum(ceiling, track_now - self._chord(len(ceiling)))
         A = np.zeros((len(ceiling), NA))
-        A[:, 0], A[:, 1] = -np.sin(c), np.cos(c)
-        return A, A[:, 0] * Zs[0, 0] + A[:, 1] * Zs[0, 1]
+        A[:, :2], b = _bearing_rows(Zs[0, :2], c, -1.0)
+        return A, b
 
     def _heading_guard(self, floor: np.ndarray, rule_stages: np.ndarray | None = None
                        ) -> tuple[np.ndarray, np.ndarray] | None:
@@ -544,14 +554,16 @@ class MPCCPlanner:
             rule_stages = (self._rule_stages if self._rule_stages is not None
                            else np.zeros_like(ok))
         rule = ok & rule_stages
-        k = np.arange(1, len(floor) + 1)
-        rate = math.radians(self.cfg.constraints.floor_rate_deg_s) * self.prob.size.dk_s
-        f = np.minimum(np.where(ok, floor, 0.0),
-                       track_now + 0.5 * rate * np.maximum(k - TURN_LAG_STAGES, 0))
-        A[rule, 0], A[rule, 1], A[rule, 2] = np.sin(f[rule]), -np.cos(f[rule]), 0.0
-        p0 = Zs[0, :2]
-        b[rule] = A[rule, 0] * p0[0] + A[rule, 1] * p0[1]
+        f = np.minimum(np.where(ok, floor, 0.0), track_now + self._chord(len(floor)))
+        A[rule, :2], b[rule] = _bearing_rows(Zs[0, :2], f[rule], 1.0)
+        A[rule, 2] = 0.0
         return A, b
+
+    def _chord(self, n: int) -> np.ndarray:
+        """The course change to stages 1..n of a turn at ``floor_rate_deg_s`` begun after
+        TURN_LAG_STAGES (yaw inertia), seen from the present position: half the turn."""
+        rate = math.radians(self.cfg.constraints.floor_rate_deg_s) * self.prob.size.dk_s
+        return 0.5 * rate * np.maximum(np.arange(1, n + 1) - TURN_LAG_STAGES, 0)
 
     def _extras(self, obs: Observation, sd: StepData, Z: np.ndarray) -> dict:
         return {"plan_xy": Z[:, :2].copy(), "plan_psi": Z[:, 2].copy(),

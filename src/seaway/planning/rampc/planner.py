@@ -18,13 +18,13 @@ a row every plan is re-seeded from the measured state.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from seaway.control.allocation import inputs_of_forces
+from seaway.geometry import turns
 from seaway.paths import Path
 from seaway.planning.backends import IpoptBackend, PlanResult, SolveStatus, WarmStart
 from seaway.planning.mpcc import MPCCPlanner, MPCCSettings, StepData, _shift
@@ -224,7 +224,7 @@ class RAMPCPlanner(MPCCPlanner):
                 shifted[plan] = (sd.Zs.copy(), sd.Us.copy())
                 continue
             Zc, Fc = _shift(*self._contingency[plan], self.dt / dk)
-            Zc[:, 2] += 2 * math.pi * round((sd.z0[2] - Zc[0, 2]) / (2 * math.pi))
+            Zc[:, 2] += turns(Zc[0, 2], sd.z0[2])
             Zc[:, 6] += sd.z0[6] - Zc[0, 6]
             Zc[0] = sd.z0
             shifted[plan] = (Zc, Fc)
@@ -243,7 +243,7 @@ class RAMPCPlanner(MPCCPlanner):
         guess = {"primary": self._tube_guess(Fa, Za),
                  **{plan: self._tube_guess(F, Z, plan) for plan, (Z, F) in shifted.items()}}
         ref = sd.ref.copy()         # path angle next to the planned heading (terminal cost)
-        ref[2] += 2 * math.pi * np.round((Za[:, 2] - ref[2]) / (2 * math.pi))
+        ref[2] += turns(ref[2], Za[:, 2])
         slopes = terminal_slopes(Za[-1, 3], Za[-1, 2] - ref[2, -1])
         p = self.prob.parameters(theta_bar, eta, self.u_ref, sd.q_u, ref, sd.L, sd.lv,
                                  plan_rows, slopes)
